@@ -1,0 +1,73 @@
+cmake_minimum_required(VERSION 3.20)
+project(physface VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+set(CMAKE_CXX_FLAGS_RELEASE "-O3 -DNDEBUG")
+option(PHYSFACE_NATIVE "Tune for this machine's CPU (-march=native); off keeps the binary portable" OFF)
+option(PHYSFACE_BUILD_TESTS "Build the GoogleTest suite" ON)
+
+add_compile_options(-Wall -Wextra)
+if(PHYSFACE_NATIVE)
+  add_compile_options(-march=native)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(assimp REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs videoio highgui)
+find_package(CLI11 REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(benchmark REQUIRED)
+find_package(OpenMP)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
+pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+
+# where the program finds its data when PHYSFACE_ASSETS is not set
+set(PHYSFACE_ASSET_DIR "${CMAKE_CURRENT_SOURCE_DIR}/assets")
+
+# core: the science, Eigen only
+file(GLOB_RECURSE CORE_SOURCES CONFIGURE_DEPENDS
+  src/core/*.cpp src/mesh/*.cpp src/model/*.cpp src/sim/*.cpp src/muscle/*.cpp src/facs/*.cpp)
+add_library(physface_core STATIC ${CORE_SOURCES})
+target_include_directories(physface_core PUBLIC include PRIVATE src)
+target_link_libraries(physface_core PUBLIC Eigen3::Eigen)
+if(OpenMP_CXX_FOUND)
+  target_link_libraries(physface_core PUBLIC OpenMP::OpenMP_CXX)
+endif()
+
+# io: files (assimp, toml++, OpenCV image codecs)
+file(GLOB_RECURSE IO_SOURCES CONFIGURE_DEPENDS src/io/*.cpp)
+add_library(physface_io STATIC ${IO_SOURCES})
+target_include_directories(physface_io PUBLIC include PRIVATE src)
+target_link_libraries(physface_io PUBLIC physface_core PRIVATE assimp::assimp PkgConfig::TOMLPP
+  nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
+target_compile_definitions(physface_io PRIVATE PHYSFACE_ASSET_DIR="${PHYSFACE_ASSET_DIR}")
+
+# render: off-screen OpenGL through OSMesa
+file(GLOB_RECURSE RENDER_SOURCES CONFIGURE_DEPENDS src/render/*.cpp)
+add_library(physface_render STATIC ${RENDER_SOURCES})
+target_include_directories(physface_render PUBLIC include PRIVATE src)
+target_link_libraries(physface_render PUBLIC physface_core PRIVATE PkgConfig::OSMESA opencv_core opencv_imgproc)
+
+# analysis: image potentials, snakes, estimation (OpenCV imgproc)
+file(GLOB_RECURSE ANALYSIS_SOURCES CONFIGURE_DEPENDS src/analysis/*.cpp)
+add_library(physface_analysis STATIC ${ANALYSIS_SOURCES})
+target_include_directories(physface_analysis PUBLIC include PRIVATE src)
+target_link_libraries(physface_analysis PUBLIC physface_core ${OpenCV_LIBS})
+
+# the application
+file(GLOB_RECURSE APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
+add_executable(physface ${APP_SOURCES})
+target_include_directories(physface PRIVATE src)
+target_link_libraries(physface PRIVATE physface_core physface_io physface_render physface_analysis
+  CLI11::CLI11 nlohmann_json::nlohmann_json PkgConfig::TOMLPP benchmark::benchmark ${OpenCV_LIBS})
+
+if(PHYSFACE_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

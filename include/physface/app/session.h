@@ -1,0 +1,41 @@
+#pragma once
+// Everything a command needs to simulate one scene: the scene spec, the built model, the compiled
+// muscles and the FACS table. Built once per process.
+#include <string>
+#include <vector>
+
+#include "physface/facs/facs.h"
+#include "physface/io/scene_io.h"
+#include "physface/model/face_model.h"
+#include "physface/muscle/muscles.h"
+#include "physface/sim/step.h"
+
+namespace physface {
+
+struct World {
+  SceneSpec scene;
+  FaceModel model;
+  MuscleRig rig;
+  FacsTable facs;
+  std::vector<std::string> warnings;
+  double build_seconds = 0;
+};
+
+/// Loads the scene, reads its mesh, builds the lattice, attaches muscles and FACS.
+Status load_world(const std::string& scene, const std::vector<std::string>& overrides, World* world);
+
+/// Resolves the request and settles the model under it from the rest state.
+struct SettleResult {
+  Controls controls;
+  SimState state;
+  EquilibriumSummary summary;
+};
+Status settle(const World& world, const ControlRequest& request, SettleResult* result);
+
+/// The epidermis positions of a state (3 x n_surface), in the input mesh's vertex order.
+Matrix3X surface_positions(const FaceModel& model, const SimState& state);
+
+/// Any inverted volume element in the state (index, or -1): never written out silently.
+Index first_inverted_element(const FaceModel& model, const SimState& state);
+
+}  // namespace physface

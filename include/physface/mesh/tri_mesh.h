@@ -1,0 +1,54 @@
+#pragma once
+// A triangulated surface: vertex positions (3 x n) and triangles (3 x m, counter-clockwise seen
+// from outside). Vertex order is the file's order and is kept on every output.
+#include <string>
+#include <vector>
+
+#include "physface/core/status.h"
+#include "physface/core/types.h"
+
+namespace physface {
+
+struct TriMesh {
+  Matrix3X vertices;   // (3 x n_vertices)
+  Matrix3Xi triangles; // (3 x n_triangles), 0-based vertex ids
+
+  Index n_vertices() const { return static_cast<Index>(vertices.cols()); }
+  Index n_triangles() const { return static_cast<Index>(triangles.cols()); }
+};
+
+/// An undirected edge (a < b) with the triangles on either side (-1 when on the boundary).
+struct MeshEdge {
+  Index a, b;
+  Index left_tri, right_tri;
+};
+
+/// All edges of the mesh, sorted by (a, b).
+std::vector<MeshEdge> mesh_edges(const TriMesh& mesh);
+
+/// Area-weighted unit vertex normals (3 x n); outward for counter-clockwise winding.
+Matrix3X vertex_normals(const TriMesh& mesh, const Matrix3X& positions);
+
+/// Unit normal of each triangle (3 x m).
+Matrix3X triangle_normals(const TriMesh& mesh, const Matrix3X& positions);
+
+struct MeshCheckOptions {
+  bool repair = true;  // drop degenerate/duplicate triangles and fix winding where unambiguous
+};
+
+/// Validates a mesh read from `source` (named in messages): empty, NaN/Inf coordinates,
+/// out-of-range ids, degenerate or duplicate triangles, non-manifold edges, inconsistent winding.
+/// Repairs what is unambiguous (warnings appended to `warnings`) and fails on the rest.
+Status check_mesh(const std::string& source, TriMesh& mesh, std::vector<std::string>& warnings,
+                  const MeshCheckOptions& options = {});
+
+/// Edge lengths summary, used by scenes to pick defaults and by `info`.
+struct EdgeStats {
+  Real min = 0, mean = 0, max = 0;
+};
+EdgeStats edge_stats(const TriMesh& mesh);
+
+/// Midpoint subdivision (each triangle into four); keeps the original vertices first, in order.
+TriMesh subdivide_midpoint(const TriMesh& mesh);
+
+}  // namespace physface

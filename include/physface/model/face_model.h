@@ -1,0 +1,155 @@
+#pragma once
+// The immutable physical model (T&W90 §3): nodes, biphasic springs, volume elements, muscle drives
+// and the jaw hinge. Built once by build_face_model() / build_box_lattice(), const afterwards.
+// Arrays are flat and named object_field; spring data is structure-of-arrays so the force loop
+// streams through memory (see src/sim/forces.cpp).
+#include <array>
+#include <string>
+#include <vector>
+
+#include "physface/core/types.h"
+#include "physface/mesh/tri_mesh.h"
+
+namespace physface {
+
+/// Node layers of the trilayer lattice (Fig. 3), top to bottom. `lattice` marks generic nodes of
+/// the hexahedral test lattice (Fig. 2).
+enum class NodeLayer : std::uint8_t { epidermis = 0, dermis = 1, fascia = 2, bone = 3, lattice = 4 };
+/// Spring layers: epidermis edges, dermal tetrahedra, subcutaneous (dermis -> fascia),
+/// muscle layer (fascia -> bone), and generic lattice springs.
+enum class SpringLayer : std::uint8_t { epidermis = 0, dermis = 1, subcutaneous = 2, muscle = 3, lattice = 4 };
+constexpr int kNumNodeLayers = 5;
+constexpr int kNumSpringLayers = 5;
+const char* node_layer_name(NodeLayer layer);
+const char* spring_layer_name(SpringLayer layer);
+
+/// How eq. 3's two stiffnesses join at the knee. `paper`: stiffness jumps from alpha to beta at
+/// e = e_c, so the force jumps too (eq. 3 as printed). `continuous`: force alpha*e up to e_c, then
+/// alpha*e_c + beta*(e - e_c) -- the piecewise-linear curve of Fig. 1, with no force jump.
+enum class SpringLaw : std::uint8_t { continuous = 0, paper = 1 };
+
+/// A volume element: a tetrahedron (4 nodes) or a triangular prism (6 nodes: top triangle, then the
+/// bottom triangle under it). Volume of a prism = sum of three tetrahedra (see forces.cpp).
+struct VolumeElement {
+  std::array<Index, 6> node{};  // tetrahedra use the first four
+  std::uint8_t n_nodes = 4;
+  std::uint8_t layer = 0;       // SpringLayer of the tissue it holds
+  Real rest_volume = 0;         // signed, at rest
+  Real stiffness = 0;           // bulk-modulus-like weight k_v (force / length^2)
+};
+
+/// A muscle-driven node: a fascia node pulled toward target = rest (+ jaw motion) + sum_i c_i b_ij m_i
+/// by a zero-length spring of stiffness `stiffness` (see docs/model.md, "how muscles enter").
+struct DriveNode {
+  Index node = -1;
+  Real stiffness = 0;
+  Real jaw_weight = 0;  // fraction of the jaw angle its target follows (0: skull, 1: mandible)
+};
+
+struct FaceModel {
+  std::string name;  // scene name, used in messages
+
+  // ---- nodes (n_nodes) ----
+  Index n_nodes = 0;
+  Matrix3X node_rest;                  // (3 x n_nodes) rest positions
+  std::vector<Real> node_mass;         // (n_nodes)
+  std::vector<Real> node_inv_mass;     // (n_nodes) 0 marks a node fixed in bone / constrained
+  std::vector<Real> node_damping;      // (n_nodes) gamma_i of eq. 4
+  std::vector<NodeLayer> node_layer;   // (n_nodes)
+  std::vector<Index> mobile_nodes;     // ids with inv_mass > 0, ascending
+
+  // ---- springs (n_springs), structure of arrays ----
+  Index n_springs = 0;
+  std::vector<Index> spring_i, spring_j;  // node ids
+  std::vector<Real> spring_rest;          // l_k
+  std::vector<Real> spring_alpha;         // small-strain stiffness alpha_k (force / length)
+  std::vector<Real> spring_beta;          // large-strain stiffness beta_k  (force / length)
+  std::vector<Real> spring_knee;          // e_k^c as a length (strain knee * rest length)
+  std::vector<SpringLayer> spring_layer;
+  SpringLaw spring_law = SpringLaw::continuous;
+
+  // ---- volume elements ----
+  std::vector<VolumeElement> volumes;
+
+  // ---- external forces ----
+  Vec3 gravity = Vec3::Zero();  // acceleration; applied only when non-zero
+  bool has_gravity = false;
+
+  // ---- surface: the epidermis is nodes 0..n_surface-1, in the input mesh's vertex order ----
+  TriMesh surface;                  // rest epidermis, render/export topology
+  Index n_surface = 0;
+  std::vector<Index> vertex_fascia;  // surface vertex -> fascia node under it (-1 if none)
+  std::vector<Index> vertex_bone;    // surface vertex -> bone node under it (-1 if none)
+
+  // ---- muscle drives (filled by attach_muscles) ----
+  std::vector<DriveNode> drives;
+
+  // ---- jaw hinge: bone nodes that rotate with the mandible ----
+  bool has_jaw = false;
+  Vec3 jaw_pivot = Vec3::Zero();       // a point on the hinge axis (between the two TMJs)
+  Vec3 jaw_axis = Vec3::UnitX();       // unit hinge axis; positive angle opens the mouth
+  std::vector<Index> jaw_nodes;        // prescribed nodes (bone) that rotate with the jaw
+  std::vector<Real> jaw_node_weight;   // per jaw node: fraction of the jaw angle (tapers at the region edge)
+  std::vector<std::uint8_t> surface_on_jaw;  // (n_surface) 1 if the vertex belongs to the jaw region
+
+  bool has_volume() const { return !volumes.empty(); }
+  bool has_drives() const { return !drives.empty(); }
+  /// Largest extent of the rest lattice, for relative tolerances and watchdog limits.
+  Real size() const;
+};
+
+/// Per-layer spring parameters (T&W90 eq. 1-3).
+struct LayerParams {
+  Real alpha = 0.49;       // small-strain stiffness (force / length)
+  Real beta = 0.49;        // large-strain stiffness, >= alpha
+  Real strain_knee = 0.0;  // e_c / rest length; 0 with beta == alpha means a linear spring
+  Real volume = 0.0;       // volume-restoration weight k_v for this layer's elements (0 = none)
+};
+
+/// Everything needed to assemble the trilayer lattice from a surface mesh (§5.1).
+struct LatticeSpec {
+  Real dermis_depth = 0.2;   // centroid -> dermis node, along the inward triangle normal
+  Real fascia_depth = 0.5;   // surface vertex -> fascia node, along the inward vertex normal
+  Real bone_depth = 0.9;     // surface vertex -> bone node
+  int normal_smoothing = 4;  // rounds of neighbour averaging of the column directions
+  LayerParams epidermis{0.8, 0.8, 0.0, 0.0};
+  LayerParams dermis{0.49, 4.9, 0.15, 1.0};
+  LayerParams subcutaneous{0.15, 1.5, 0.3, 0.5};
+  LayerParams muscle{0.4, 4.0, 0.2, 0.0};
+  Real node_mass = 0.02;     // m_i (paper: 0.02)
+  Real damping = 0.5;        // gamma_i (paper: 0.5)
+  SpringLaw spring_law = SpringLaw::continuous;
+  Vec3 gravity = Vec3::Zero();
+
+  bool is_valid(std::string* why) const;
+};
+
+/// Builds the trilayer lattice under `mesh` (§5.1, Fig. 3). Epidermis nodes keep the mesh's vertex
+/// ids. Fails (with a message naming `source`) if a depth folds an element inside out.
+Status build_face_model(const std::string& source, const TriMesh& mesh, const LatticeSpec& spec,
+                        FaceModel& model, std::vector<std::string>& warnings);
+
+/// Parameters of the hexahedral test lattice of Fig. 2.
+struct BoxLatticeSpec {
+  Index nx = 7, ny = 3, nz = 7;  // nodes per axis
+  Real spacing = 1.0;
+  bool cross_struts = true;      // both diagonals on every face of every cell
+  LayerParams springs{10.0, 10.0, 0.0, 0.0};
+  Real node_mass = 0.02;
+  Real damping = 0.5;
+  SpringLaw spring_law = SpringLaw::continuous;
+  Vec3 gravity{0, -1, 0};
+  std::string fixed = "corners";  // "corners" | "bottom" | "none"
+
+  bool is_valid(std::string* why) const;
+};
+
+/// Builds the Fig. 2 lattice: a box of nx*ny*nz nodes, edge springs, face cross-struts, the eight
+/// corners fixed (or the bottom layer). Its surface (for export) is the box's outer quads split.
+Status build_box_lattice(const BoxLatticeSpec& spec, FaceModel& model);
+
+/// A flat rectangular surface, centred on the origin in the x-y plane, facing +z, with nx*ny
+/// vertices, triangulated symmetrically (the Fig. 4 patch is the trilayer lattice under it).
+TriMesh make_flat_patch(Index nx, Index ny, Real spacing);
+
+}  // namespace physface

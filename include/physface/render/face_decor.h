@@ -1,0 +1,67 @@
+#pragma once
+// Eyes, teeth and mouth cavity drawn with the skin, positioned from the face's feature contours
+// as in Waters' face model: rigid parts that the tissue simulation does not move, except that the
+// lower teeth and the floor of the mouth cavity turn with the jaw.
+#include <array>
+#include <vector>
+
+#include "physface/core/status.h"
+#include "physface/core/types.h"
+
+namespace physface {
+
+/// Rigid props drawn with the face. World units are the mesh's (cm for the default face).
+struct FaceDecor {
+  bool eyes = false;          // draw both eyeballs
+  bool teeth = false;         // draw the upper and lower rows of teeth
+  bool mouth_cavity = false;  // draw the dark bowl behind the lips
+
+  // ---- eyes ----
+  std::array<Vec3, 2> eye_centre{Vec3::Zero(), Vec3::Zero()};  // [0] subject's right (-x), [1] left
+  Real eye_radius = 0;                 // eyeball radius
+  Real iris_radius = 0;                // radius of the iris disc, measured across the eyeball surface
+  Vec3 gaze = Vec3::UnitZ();           // unit direction both pupils point to (world frame)
+
+  // ---- teeth: each row is a chain of boxes along its arc ----
+  std::vector<Vec3> upper_teeth_arc;   // front biting edge of the upper row, ordered -x to +x
+  std::vector<Vec3> lower_teeth_arc;   // front biting edge of the lower row, ordered -x to +x
+  Real tooth_height = 0;               // crown height: upper teeth extend up, lower teeth down
+  Real tooth_depth = 0;                // front-to-back thickness of a tooth
+
+  // ---- mouth cavity: back half of an ellipsoid, open toward the lips ----
+  Vec3 cavity_centre = Vec3::Zero();   // centre of the opening (the rim lies in its z plane)
+  Vec3 cavity_radii = Vec3::Zero();    // half width (x), half height (y), depth (z) of the bowl
+
+  // ---- jaw: lower teeth and the cavity floor rotate about this hinge ----
+  Vec3 jaw_pivot = Vec3::Zero();       // a point on the hinge axis
+  Vec3 jaw_axis = Vec3::UnitX();       // unit hinge axis; a positive angle opens the mouth
+  Real jaw_angle_deg = 0;              // current jaw rotation, degrees
+};
+
+/// Vertex ids of the contours the decor is fitted to (ids into the rest surface's columns).
+struct FaceFeatureIds {
+  std::vector<Index> right_eye_ring;   // closed eyelid contour of the subject's right eye (-x)
+  std::vector<Index> left_eye_ring;    // closed eyelid contour of the subject's left eye (+x)
+  std::vector<Index> upper_inner_lip;  // inner-lip contour of the upper lip, corner to corner
+  std::vector<Index> lower_inner_lip;  // inner-lip contour of the lower lip, corner to corner
+};
+
+/// The contours on the MediaPipe 468-vertex canonical face (ids = OBJ `v` order).
+FaceFeatureIds mediapipe_face_feature_ids();
+
+/// Fits eyes, teeth and mouth cavity to a rest surface (3 x n, +y up, face toward +z):
+/// - eyeballs of radius 0.55 x the mean eye width, centred on the line through each ring's
+///   centroid along the gaze (+z), about one radius behind it: as far forward as possible while
+///   every surface vertex stays 3 % of a radius outside the ball, so it fills the opening without
+///   poking through the lids;
+/// - two rows of teeth (even count, a gap on the midline) a little behind the inner-lip contour,
+///   biting edges just below the lips' midline, continuing past the corners toward the molars;
+/// - a dark cavity bowl behind the mouth, inside the skin;
+/// - a jaw hinge estimated behind the face, a third of the way from eye to mouth level (copy the
+///   model's hinge into jaw_pivot/jaw_axis when the simulation has one).
+/// An empty contour turns its part off. Sets *status (if given) and returns an all-off decor when
+/// an id is out of range or a contour has fewer than 3 points.
+FaceDecor make_face_decor(const Matrix3X& rest_surface_vertices, const FaceFeatureIds& ids,
+                          Status* status = nullptr);
+
+}  // namespace physface

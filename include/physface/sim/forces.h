@@ -1,0 +1,43 @@
+#pragma once
+// Force terms of eq. 4. Each adds into `f` (3 x n_nodes); none allocates.
+#include "physface/core/types.h"
+#include "physface/model/face_model.h"
+
+namespace physface {
+
+/// Biphasic spring force magnitude along the spring for deformation e = |r| - l (eq. 1, 3).
+/// Positive pulls the two ends together.
+inline Real biphasic_tension(Real e, Real alpha, Real beta, Real knee, SpringLaw law) {
+  if (e <= knee) return alpha * e;
+  return law == SpringLaw::paper ? beta * e : alpha * knee + beta * (e - knee);
+}
+
+/// g_i of eq. 2: sums every spring's force into f (restoring, so f = -g).
+void add_spring_forces(const FaceModel& model, const Real* x, Real* f);
+
+/// -q_i: volume-restoration forces from E = k_v (V - V0)^2 / (2 |V0|) per element (§3.3).
+void add_volume_forces(const FaceModel& model, const Real* x, Real* f);
+
+/// Muscle drive forces f_i = k_d (target - x) on driven fascia nodes (eq. 6 via eq. 4's f_i).
+void add_drive_forces(const FaceModel& model, const Real* x, const Real* drive_target, Real* f);
+
+/// Signed volume of a tetrahedron (a, b, c, d).
+inline Real tet_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
+  return (b - a).dot((c - a).cross(d - a)) / 6.0;
+}
+
+/// Signed volume of a volume element at positions x.
+Real element_volume(const VolumeElement& element, const Real* x);
+
+/// Total static force (springs, volume, drives, gravity; no damping) into f, zeroed first.
+void static_forces(const FaceModel& model, const Real* x, const Real* drive_target, Real* f);
+
+/// Acceleration a = M^-1 (f_static - gamma v) for every node (0 on fixed nodes); a zeroed first.
+void eval_acceleration(const FaceModel& model, const Real* x, const Real* v, const Real* drive_target,
+                       Real* f_scratch, Real* a);
+
+/// Elastic potential energy (springs + volume + drives - gravity work), for energy tests.
+Real potential_energy(const FaceModel& model, const Real* x, const Real* drive_target);
+Real kinetic_energy(const FaceModel& model, const Real* v);
+
+}  // namespace physface

@@ -1,0 +1,60 @@
+#pragma once
+#include <string>
+#include <vector>
+
+#include "physface/core/types.h"
+
+namespace physface {
+
+/// Time integrators. `euler` is eq. 5 exactly as printed (velocity first, then position with the
+/// new velocity: the semi-implicit Euler-Cromer form); `explicit_euler` is the fully explicit
+/// forward Euler; `symplectic_euler` is the other symplectic order (position with the old velocity,
+/// then velocity from the force at the new position); `rk2_midpoint` and `rk2_heun` are the
+/// paper's two-evaluation second-order Runge-Kutta; `rk4` is the classical reference;
+/// `implicit_euler` is one linearised backward-Euler (Newton) step for stiff tissue.
+enum class Integrator {
+  euler,
+  explicit_euler,
+  symplectic_euler,
+  rk2_midpoint,
+  rk2_heun,
+  rk4,
+  implicit_euler,
+};
+
+const char* integrator_name(Integrator integrator);
+/// Parses a name ("rk2" is rk2_midpoint); false if unknown.
+bool parse_integrator(const std::string& name, Integrator* out);
+std::vector<std::string> integrator_names();
+/// Force evaluations per step (for ns-per-spring figures).
+int force_evaluations_per_step(Integrator integrator);
+
+enum class LinearSolver { cg, ldlt };
+
+struct SimOptions {
+  Integrator integrator = Integrator::rk2_midpoint;
+  Real dt = 0.02;                  // paper: 0.02
+  LinearSolver linear_solver = LinearSolver::cg;  // implicit Euler only
+  Real cg_tolerance = 1e-8;
+  int cg_max_iterations = 200;
+
+  bool is_valid(std::string* why) const;
+};
+
+/// When a state counts as settled (T&W90 §5.2: "dynamic equilibrium").
+struct EquilibriumOptions {
+  Real tol_speed = 1e-3;     // largest node speed (length / time)
+  Real tol_force = 1e-4;     // largest residual (non-damping) force on a mobile node
+  Real max_time = 200.0;     // give up after this much simulated time
+  int check_every = 10;      // steps between convergence / watchdog checks
+
+  bool is_valid(std::string* why) const;
+};
+
+/// Limits of the stability watchdog.
+struct WatchdogOptions {
+  Real max_strain = 4.0;     // |e| / l beyond which a spring is absurdly deformed
+  Real max_speed_factor = 0.5;  // a node moving more than this fraction of the model size per step
+};
+
+}  // namespace physface

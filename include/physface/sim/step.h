@@ -1,0 +1,61 @@
+#pragma once
+// One time step of eq. 4 with the chosen integrator, and the stability watchdog.
+#include <string>
+
+#include "physface/sim/sim_options.h"
+#include "physface/sim/sim_state.h"
+
+namespace physface {
+
+/// Advances `state` by options.dt. Never allocates (implicit Euler reuses its cached pattern).
+void step(const FaceModel& model, const SimOptions& options, SimState& state, SimScratch& scratch);
+
+/// What the watchdog found. `ok` false means the state must not be used or written.
+struct WatchdogReport {
+  bool ok = true;
+  std::string what;        // "NaN position", "absurd strain", "runaway speed"
+  Index worst_node = -1;
+  Index worst_spring = -1;
+  Real worst_value = 0;
+};
+
+/// Checks a state for NaN/Inf, runaway speed and absurd strain.
+WatchdogReport check_state(const FaceModel& model, const SimOptions& options, const WatchdogOptions& limits,
+                           const SimState& state);
+
+/// One-line message for a watchdog stop naming scene, step, time, culprit and remedies.
+std::string watchdog_message(const FaceModel& model, const SimOptions& options, const SimState& state,
+                             const WatchdogReport& report);
+
+/// Largest node speed and largest residual force on a mobile node.
+struct Residual {
+  Real max_speed = 0;
+  Real max_force = 0;
+  Index worst_node = -1;
+};
+Residual residual(const FaceModel& model, const SimState& state, SimScratch& scratch);
+
+enum class Termination { converged, max_time, diverged };
+
+struct EquilibriumSummary {
+  Termination termination = Termination::converged;
+  std::int64_t steps = 0;
+  Real sim_time = 0;
+  double wall_seconds = 0;
+  Residual final_residual;
+  WatchdogReport watchdog;
+  std::string message;  // a one-line account (failure reason when not converged)
+  bool usable() const { return termination == Termination::converged; }
+};
+
+/// Integrates until both tolerances hold (checked every check_every steps), max_time passes, or the
+/// watchdog stops it.
+EquilibriumSummary run_to_equilibrium(const FaceModel& model, const SimOptions& options,
+                                      const EquilibriumOptions& eq, const WatchdogOptions& limits,
+                                      SimState& state, SimScratch& scratch);
+
+/// Integrates a fixed simulated duration (with watchdog checks); false with report if it diverged.
+bool run_for(const FaceModel& model, const SimOptions& options, const WatchdogOptions& limits, Real duration,
+             SimState& state, SimScratch& scratch, WatchdogReport* report);
+
+}  // namespace physface

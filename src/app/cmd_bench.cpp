@@ -1,0 +1,110 @@
+// physface bench: solver speed with Google Benchmark, reported as steps/s and ns per spring
+// evaluation, next to a deliberately plain reference RK2 measured in the same run.
+#include <benchmark/benchmark.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+
+#include "app/bench_reference.h"
+#include "app/commands.h"
+
+namespace physface {
+
+namespace {
+
+struct BenchCase {
+  std::string name;
+  World world;
+};
+
+}  // namespace
+
+Runner add_bench(CLI::App& app) {
+  auto* sub = app.add_subcommand("bench", "measure solver speed (RK2 steps/s, ns per spring evaluation)");
+  auto quick = std::make_shared<bool>(false);
+  auto scenes = std::make_shared<std::vector<std::string>>(std::vector<std::string>{"lattice", "patch", "face"});
+  auto out = std::make_shared<std::string>();
+  sub->add_flag("--quick", *quick, "short runs (smoke test, < 1 minute)");
+  sub->add_option("--scenes", *scenes, "scenes to measure")->capture_default_str();
+  sub->add_option("-o,--output", *out, "directory for results.json and results.md");
+  return [quick, scenes, out] {
+    if (!out->empty() && !std::filesystem::is_directory(*out))
+      throw UsageError{*out + ": the output directory does not exist"};
+    std::vector<std::unique_ptr<BenchCase>> cases;
+    for (const auto& s : *scenes) {
+      auto c = std::make_unique<BenchCase>();
+      c->name = s;
+      SceneArgs a;
+      a.scene = s;
+      load_world_or_throw(a, &c->world);
+      cases.push_back(std::move(c));
+    }
+    struct Row { std::string scene, method; double steps_per_s = 0, ns_per_spring = 0; Index springs = 0; };
+    std::vector<Row> rows;
+    rows.reserve(2 * cases.size());  // benchmarks keep pointers to their rows
+    for (auto& c : cases) {
+      const FaceModel& m = c->world.model;
+      SimOptions opt = c->world.scene.sim;
+      opt.integrator = Integrator::rk2_midpoint;
+      auto* row = &rows.emplace_back(Row{c->name, "physface rk2", 0, 0, m.n_springs});
+      benchmark::RegisterBenchmark(("rk2/" + c->name).c_str(), [&m, opt, row](benchmark::State& st) {
+        SimState s = make_rest_state(m);
+        // a non-trivial state: small deterministic displacement of every mobile node
+        for (Index n : m.mobile_nodes) s.x.col(n) += 0.01 * Vec3(std::sin(n), std::cos(1.3 * n), std::sin(0.7 * n));
+        SimScratch scr = make_scratch(m);
+        for (auto _ : st) step(m, opt, s, scr);
+        benchmark::DoNotOptimize(s.x.data());
+        st.counters["steps/s"] = benchmark::Counter(static_cast<double>(st.iterations()), benchmark::Counter::kIsRate);
+        st.counters["ns/spring"] = benchmark::Counter(static_cast<double>(st.iterations()) * 2 * m.n_springs,
+                                                      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+        row->steps_per_s = st.counters["steps/s"];
+        row->ns_per_spring = st.counters["ns/spring"] * 1e9;
+      });
+      auto* ref_row = &rows.emplace_back(Row{c->name, "plain reference rk2", 0, 0, m.n_springs});
+      benchmark::RegisterBenchmark(("reference_rk2/" + c->name).c_str(), [&m, opt, ref_row](benchmark::State& st) {
+        ReferenceRk2 ref(m);
+        for (auto _ : st) ref.step(opt.dt);
+        benchmark::DoNotOptimize(ref.checksum());
+        st.counters["steps/s"] = benchmark::Counter(static_cast<double>(st.iterations()), benchmark::Counter::kIsRate);
+        st.counters["ns/spring"] = benchmark::Counter(static_cast<double>(st.iterations()) * 2 * m.n_springs,
+                                                      benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+        ref_row->steps_per_s = st.counters["steps/s"];
+        ref_row->ns_per_spring = st.counters["ns/spring"] * 1e9;
+      });
+    }
+    std::string min_time = *quick ? "--benchmark_min_time=0.2" : "--benchmark_min_time=2";
+    std::vector<char*> argv_b{const_cast<char*>("physface-bench"), min_time.data()};
+    int argc_b = static_cast<int>(argv_b.size());
+    benchmark::Initialize(&argc_b, argv_b.data());
+    benchmark::RunSpecifiedBenchmarks();
+    benchmark::ClearRegisteredBenchmarks();
+    std::ostringstream md;
+    md << "| scene | springs | method | RK2 steps/s | ns per spring evaluation | speed vs plain reference |\n"
+       << "|---|---:|---|---:|---:|---:|\n";
+    for (std::size_t i = 0; i + 1 < rows.size(); i += 2) {
+      for (int k = 0; k < 2; ++k) {
+        const Row& r = rows[i + k];
+        md << "| " << r.scene << " | " << r.springs << " | " << r.method << " | " << std::fixed << std::setprecision(0)
+           << r.steps_per_s << " | " << std::setprecision(2) << r.ns_per_spring << " | " << std::setprecision(2)
+           << r.steps_per_s / rows[i + 1].steps_per_s << "x |\n";
+      }
+    }
+    std::cout << "\n" << md.str();
+    if (!out->empty()) {
+      std::ofstream(*out + "/results.md") << md.str();
+      nlohmann::json j = nlohmann::json::array();
+      for (const auto& r : rows)
+        j.push_back({{"scene", r.scene}, {"method", r.method}, {"springs", r.springs}, {"steps_per_s", r.steps_per_s},
+                     {"ns_per_spring", r.ns_per_spring}});
+      std::ofstream(*out + "/results.json") << j.dump(2) << "\n";
+      std::cout << "wrote " << *out << "/results.md and results.json\n";
+    }
+    return 0;
+  };
+}
+
+}  // namespace physface

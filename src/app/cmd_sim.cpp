@@ -1,0 +1,265 @@
+// info, equilibrium, compare, muscles: the solver from the command line, no GL anywhere.
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include "app/commands.h"
+#include "physface/io/mesh_io.h"
+
+namespace physface {
+
+namespace fs = std::filesystem;
+
+void SceneArgs::add(CLI::App* app) {
+  app->add_option("--scene", scene, "built-in scene (face, patch, lattice) or a scene .toml file")->capture_default_str();
+  app->add_option("--integrator", integrator,
+                  "euler | explicit-euler | symplectic-euler | rk2-midpoint | rk2-heun | rk4 | implicit-euler");
+  app->add_option("--dt", dt, "time step (overrides the scene's sim.dt)");
+  app->add_option("--set", set, "override a scene value: section.key=value (repeatable)");
+}
+
+std::vector<std::string> SceneArgs::overrides() const {
+  std::vector<std::string> o = set;
+  if (!integrator.empty()) o.push_back("sim.integrator=\"" + integrator + "\"");
+  if (dt != 0) {
+    std::ostringstream s;
+    s << std::setprecision(17) << "sim.dt=" << dt;
+    if (s.str().find_first_of(".eE", 7) == std::string::npos) s << ".0";
+    o.push_back(s.str());
+  }
+  return o;
+}
+
+void ControlArgs::add(CLI::App* app) {
+  app->add_option("--expression", expressions, "NAME[:EMPHASIS] (repeatable; anger, disgust, fear, happiness, sadness, surprise)");
+  app->add_option("--au", aus, "N[:INTENSITY] FACS action unit (repeatable)");
+  app->add_option("--muscle", muscles, "NAME=C with 0 <= C <= 1 (repeatable)");
+  app->add_option("--jaw", jaw, "jaw rotation in degrees")->each([this](const std::string&) { jaw_given = true; });
+}
+
+ControlRequest ControlArgs::request() const {
+  ControlRequest r;
+  for (const auto& e : expressions) {
+    ControlRequest::Expr x;
+    if (Status s = parse_expression_arg(e, &x); !s) throw UsageError{s.message};
+    r.expressions.push_back(x);
+  }
+  for (const auto& a : aus) {
+    ControlRequest::Au x;
+    if (Status s = parse_au_arg(a, &x); !s) throw UsageError{s.message};
+    r.aus.push_back(x);
+  }
+  for (const auto& m : muscles) {
+    ControlRequest::Muscle x;
+    if (Status s = parse_muscle_arg(m, &x); !s) throw UsageError{s.message};
+    r.muscles.push_back(x);
+  }
+  if (jaw_given) r.jaw_deg = jaw;
+  return r;
+}
+
+void load_world_or_throw(const SceneArgs& args, World* world) {
+  if (Status s = load_world(args.scene, args.overrides(), world); !s) throw UsageError{s.message};
+}
+
+void print_warnings(const World& world) {
+  for (const auto& w : world.warnings) std::cerr << "physface: warning: " << w << "\n";
+}
+
+namespace {
+
+// checks that the output path can be written before any work is done
+void check_output_path(const std::string& path) {
+  const fs::path p(path);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw UsageError{path + ": the directory " + dir.string() + " does not exist"};
+  bool ok_ext = false;
+  std::string ext = p.extension().string();
+  for (const auto& e : mesh_output_extensions()) ok_ext = ok_ext || e == ext;
+  if (!ok_ext) throw UsageError{path + ": unknown mesh format '" + ext + "' (use .obj, .ply or .stl)"};
+}
+
+}  // namespace
+
+Runner add_info(CLI::App& app) {
+  auto* sub = app.add_subcommand("info", "print the lattice of a scene: nodes, springs and elements per layer");
+  auto args = std::make_shared<SceneArgs>();
+  auto json = std::make_shared<bool>(false);
+  args->add(sub);
+  sub->add_flag("--json", *json, "machine-readable output");
+  return [args, json] {
+    World w;
+    load_world_or_throw(*args, &w);
+    print_warnings(w);
+    const FaceModel& m = w.model;
+    int nodes[kNumNodeLayers] = {}, fixed[kNumNodeLayers] = {}, springs[kNumSpringLayers] = {};
+    int tets[kNumSpringLayers] = {}, prisms[kNumSpringLayers] = {};
+    for (Index n = 0; n < m.n_nodes; ++n) {
+      ++nodes[static_cast<int>(m.node_layer[n])];
+      if (m.node_inv_mass[n] == 0) ++fixed[static_cast<int>(m.node_layer[n])];
+    }
+    for (Index k = 0; k < m.n_springs; ++k) ++springs[static_cast<int>(m.spring_layer[k])];
+    for (const auto& e : m.volumes) ++(e.n_nodes == 4 ? tets : prisms)[e.layer];
+    nlohmann::json j;
+    j["scene"] = w.scene.name;
+    j["source"] = w.scene.source;
+    j["surface"] = {{"vertices", m.surface.n_vertices()}, {"triangles", m.surface.n_triangles()}};
+    j["nodes"] = m.n_nodes;
+    j["mobile_nodes"] = m.mobile_nodes.size();
+    j["springs"] = m.n_springs;
+    j["volume_elements"] = m.volumes.size();
+    j["muscles"] = w.rig.n_muscles();
+    j["drive_nodes"] = m.drives.size();
+    j["integrator"] = integrator_name(w.scene.sim.integrator);
+    j["dt"] = w.scene.sim.dt;
+    for (int l = 0; l < kNumNodeLayers; ++l)
+      if (nodes[l]) j["node_layers"][node_layer_name(static_cast<NodeLayer>(l))] = {{"nodes", nodes[l]}, {"fixed", fixed[l]}};
+    for (int l = 0; l < kNumSpringLayers; ++l)
+      if (springs[l] || tets[l] || prisms[l])
+        j["spring_layers"][spring_layer_name(static_cast<SpringLayer>(l))] = {
+            {"springs", springs[l]}, {"tetrahedra", tets[l]}, {"prisms", prisms[l]}};
+    if (*json) {
+      std::cout << j.dump(2) << "\n";
+      return 0;
+    }
+    std::cout << "scene " << w.scene.name << " (" << w.scene.source << ")\n"
+              << "surface: " << m.surface.n_vertices() << " vertices, " << m.surface.n_triangles() << " triangles\n"
+              << "lattice: " << m.n_nodes << " nodes (" << m.mobile_nodes.size() << " mobile), " << m.n_springs
+              << " springs, " << m.volumes.size() << " volume elements\n";
+    std::cout << "  node layer      nodes  fixed\n";
+    for (int l = 0; l < kNumNodeLayers; ++l)
+      if (nodes[l])
+        std::cout << "  " << std::left << std::setw(14) << node_layer_name(static_cast<NodeLayer>(l)) << std::right
+                  << std::setw(6) << nodes[l] << std::setw(7) << fixed[l] << "\n";
+    std::cout << "  spring layer  springs  tetrahedra  prisms\n";
+    for (int l = 0; l < kNumSpringLayers; ++l)
+      if (springs[l] || tets[l] || prisms[l])
+        std::cout << "  " << std::left << std::setw(13) << spring_layer_name(static_cast<SpringLayer>(l)) << std::right
+                  << std::setw(8) << springs[l] << std::setw(12) << tets[l] << std::setw(8) << prisms[l] << "\n";
+    std::cout << "muscles: " << w.rig.n_muscles() << " (" << m.drives.size() << " driven fascia nodes)"
+              << (m.has_jaw ? ", jaw: " + std::to_string(m.jaw_nodes.size()) + " bone nodes on the mandible" : std::string())
+              << "\nintegrator " << integrator_name(w.scene.sim.integrator) << ", dt " << w.scene.sim.dt << "\n";
+    return 0;
+  };
+}
+
+Runner add_equilibrium(CLI::App& app) {
+  auto* sub = app.add_subcommand("equilibrium", "settle a scene under the given controls and write the epidermis mesh");
+  auto args = std::make_shared<SceneArgs>();
+  auto controls = std::make_shared<ControlArgs>();
+  auto out = std::make_shared<std::string>();
+  auto json = std::make_shared<std::string>();
+  args->add(sub);
+  controls->add(sub);
+  sub->add_option("-o,--output", *out, "output mesh (.obj, .ply, .stl)")->required();
+  sub->add_option("--summary-json", *json, "also write the run summary as JSON here");
+  return [args, controls, out, json] {
+    check_output_path(*out);
+    const ControlRequest request = controls->request();
+    World w;
+    load_world_or_throw(*args, &w);
+    print_warnings(w);
+    SettleResult r;
+    if (Status s = settle(w, request, &r); !s) throw UsageError{s.message};
+    const auto& sum = r.summary;
+    if (!sum.usable()) {
+      std::cerr << "physface: " << sum.message << "\n";
+      return 3;
+    }
+    if (Index bad = first_inverted_element(w.model, r.state); bad >= 0) {
+      std::cerr << "physface: scene '" << w.scene.name << "': volume element " << bad
+                << " is inverted at equilibrium; not writing it. Lower the contractions or raise the volume stiffness\n";
+      return 3;
+    }
+    if (Status s = write_mesh(*out, surface_positions(w.model, r.state), w.model.surface.triangles); !s)
+      throw UsageError{s.message};
+    std::cout << "settled '" << w.scene.name << "' with " << integrator_name(w.scene.sim.integrator) << " (dt "
+              << w.scene.sim.dt << ") in " << sum.steps << " steps, t = " << sum.sim_time << ", wall "
+              << std::fixed << std::setprecision(3) << sum.wall_seconds << " s; residual force "
+              << std::scientific << std::setprecision(2) << sum.final_residual.max_force << ", speed "
+              << sum.final_residual.max_speed << std::defaultfloat << "\nwrote " << *out << "\n";
+    if (!json->empty()) {
+      nlohmann::json j = {{"scene", w.scene.name}, {"integrator", integrator_name(w.scene.sim.integrator)},
+                          {"dt", w.scene.sim.dt}, {"steps", sum.steps}, {"sim_time", sum.sim_time},
+                          {"wall_seconds", sum.wall_seconds}, {"max_force", sum.final_residual.max_force},
+                          {"max_speed", sum.final_residual.max_speed}, {"output", *out}};
+      std::ofstream(*json) << j.dump(2) << "\n";
+    }
+    return 0;
+  };
+}
+
+Runner add_compare(CLI::App& app) {
+  auto* sub = app.add_subcommand("compare", "max and RMS vertex distance between two meshes with the same vertices");
+  auto a = std::make_shared<std::string>(), b = std::make_shared<std::string>();
+  auto tol = std::make_shared<double>(1e-6);
+  sub->add_option("A", *a, "first mesh")->required();
+  sub->add_option("B", *b, "second mesh")->required();
+  sub->add_option("--tol", *tol, "largest allowed vertex distance (mesh units)")->capture_default_str();
+  return [a, b, tol] {
+    TriMesh ma, mb;
+    std::vector<std::string> warnings;
+    if (Status s = read_mesh(*a, &ma, warnings); !s) throw UsageError{s.message};
+    if (Status s = read_mesh(*b, &mb, warnings); !s) throw UsageError{s.message};
+    if (ma.n_vertices() != mb.n_vertices())
+      throw UsageError{*a + " has " + std::to_string(ma.n_vertices()) + " vertices but " + *b + " has " +
+                       std::to_string(mb.n_vertices())};
+    Real max_d = 0, sum2 = 0;
+    Index worst = 0;
+    for (Index v = 0; v < ma.n_vertices(); ++v) {
+      const Real d = (ma.vertices.col(v) - mb.vertices.col(v)).norm();
+      sum2 += d * d;
+      if (d > max_d) { max_d = d; worst = v; }
+    }
+    const Real rms = std::sqrt(sum2 / ma.n_vertices());
+    std::cout << "max " << max_d << " (vertex " << worst << "), rms " << rms << ", tolerance " << *tol << ": "
+              << (max_d <= *tol ? "within" : "BEYOND") << "\n";
+    return max_d <= *tol ? 0 : 1;
+  };
+}
+
+Runner add_muscles(CLI::App& app) {
+  auto* sub = app.add_subcommand("muscles", "list the scene's muscles, action units and expressions");
+  auto args = std::make_shared<SceneArgs>();
+  args->add(sub);
+  return [args] {
+    World w;
+    load_world_or_throw(*args, &w);
+    const MuscleRig& rig = w.rig;
+    std::cout << "muscles (" << rig.n_muscles() << "):\n";
+    for (Index i = 0; i < rig.n_muscles(); ++i)
+      std::cout << "  " << std::left << std::setw(42) << rig.names[i] << std::setw(10) << muscle_type_name(rig.types[i])
+                << rig.num[i] << " fascia nodes\n";
+    if (rig.jaw.enabled)
+      std::cout << "jaw: " << rig.jaw.min_deg << " to " << rig.jaw.max_deg << " degrees, " << w.model.jaw_nodes.size()
+                << " bone nodes\n";
+    std::cout << "action units (" << w.facs.aus.size() << "):\n";
+    for (const auto& au : w.facs.aus) {
+      std::cout << "  AU " << std::setw(3) << au.id << "  " << std::setw(26) << au.name;
+      for (const auto& m : au.muscles) std::cout << " " << rig.names[m.muscle] << "*" << m.weight;
+      if (au.jaw_deg != 0) std::cout << " jaw " << au.jaw_deg << " deg";
+      std::cout << "\n";
+    }
+    if (!w.facs.unexpressed.empty()) {
+      std::cout << "not expressed:\n";
+      for (const auto& [id, why] : w.facs.unexpressed) std::cout << "  AU " << std::setw(3) << id << "  " << why << "\n";
+    }
+    std::cout << "expressions (" << w.facs.expressions.size() << "):\n";
+    for (const auto& e : w.facs.expressions) {
+      std::cout << "  " << std::setw(10) << e.name << " FACS " << std::setw(14) << e.prototype << " uses";
+      for (const auto& a : e.aus) std::cout << " AU" << a.au << "*" << a.intensity;
+      for (const auto& m : e.muscles) std::cout << " " << rig.names[m.muscle] << "*" << m.weight;
+      if (e.jaw_deg != 0) std::cout << " jaw " << e.jaw_deg << " deg";
+      std::cout << "\n";
+    }
+    return 0;
+  };
+}
+
+}  // namespace physface

@@ -1,0 +1,45 @@
+// physface: physically based facial modelling, analysis and animation (Terzopoulos & Waters 1990).
+#include <CLI/CLI.hpp>
+#include <iostream>
+
+#include "app/commands.h"
+
+int main(int argc, char** argv) {
+  using namespace physface;
+  CLI::App app{"physface: physically based facial animation (Terzopoulos & Waters 1990)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "physface 0.1.0");
+  std::vector<std::pair<CLI::App*, Runner>> commands;
+  auto reg = [&](Runner (*add)(CLI::App&)) {
+    auto all = [](CLI::App*) { return true; };
+    const std::size_t before = app.get_subcommands(all).size();
+    Runner r = add(app);
+    commands.emplace_back(app.get_subcommands(all)[before], std::move(r));
+  };
+  reg(add_info);
+  reg(add_equilibrium);
+  reg(add_compare);
+  reg(add_muscles);
+  reg(add_bench);
+  reg(add_demo);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "physface: " << e.what() << "\n";
+    return 2;
+  }
+  try {
+    for (auto& [sub, run] : commands)
+      if (sub->parsed()) return run();
+  } catch (const UsageError& e) {
+    std::cerr << "physface: " << e.message << "\n";
+    return 2;
+  }
+  return 2;
+}

@@ -1,0 +1,70 @@
+#include "physface/app/session.h"
+
+#include <chrono>
+
+#include "physface/io/mesh_io.h"
+#include "physface/io/muscle_io.h"
+#include "physface/sim/forces.h"
+
+namespace physface {
+
+Status load_world(const std::string& scene_name, const std::vector<std::string>& overrides, World* w) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (Status s = load_scene(scene_name, overrides, &w->scene); !s) return s;
+  const SceneSpec& sc = w->scene;
+  std::string why;
+  if (!sc.sim.is_valid(&why)) return Status::error(sc.source + ": sim: " + why);
+  if (!sc.equilibrium.is_valid(&why)) return Status::error(sc.source + ": equilibrium: " + why);
+  switch (sc.kind) {
+    case SceneKind::lattice:
+      if (Status s = build_box_lattice(sc.box, w->model); !s) return Status::error(sc.source + ": " + s.message);
+      break;
+    case SceneKind::patch: {
+      const TriMesh patch = make_flat_patch(sc.patch_nx, sc.patch_ny, sc.patch_spacing);
+      if (Status s = build_face_model(sc.source, patch, sc.lattice, w->model, w->warnings); !s) return s;
+      break;
+    }
+    case SceneKind::face: {
+      TriMesh mesh;
+      if (Status s = read_mesh(sc.mesh_path, &mesh, w->warnings); !s) return s;
+      for (Index r = 0; r < sc.refine; ++r) mesh = subdivide_midpoint(mesh);
+      if (Status s = build_face_model(sc.mesh_path, mesh, sc.lattice, w->model, w->warnings); !s) return s;
+      break;
+    }
+  }
+  w->model.name = sc.name;
+  if (!sc.muscles_path.empty()) {
+    MuscleSetSpec spec;
+    if (Status s = load_muscle_set(sc.muscles_path, w->model, &spec); !s) return s;
+    if (Status s = attach_muscles(spec, w->model, w->rig); !s) return s;
+  }
+  if (!sc.facs_path.empty()) {
+    if (Status s = load_facs_table(sc.facs_path, w->rig, &w->facs); !s) return s;
+  }
+  w->build_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return Status::success();
+}
+
+Status settle(const World& w, const ControlRequest& request, SettleResult* out) {
+  if (Status s = resolve_controls(w.rig, w.facs, request, &out->controls); !s) return s;
+  out->state = make_rest_state(w.model);
+  apply_controls(w.model, w.rig, out->controls, out->state);
+  SimScratch scratch = make_scratch(w.model);
+  out->summary = run_to_equilibrium(w.model, w.scene.sim, w.scene.equilibrium, w.scene.watchdog, out->state, scratch);
+  return Status::success();
+}
+
+Matrix3X surface_positions(const FaceModel& model, const SimState& state) {
+  return state.x.leftCols(model.n_surface);
+}
+
+Index first_inverted_element(const FaceModel& model, const SimState& state) {
+  for (std::size_t e = 0; e < model.volumes.size(); ++e) {
+    const VolumeElement& el = model.volumes[e];
+    const Real v = element_volume(el, state.x.data());
+    if (v * el.rest_volume <= 0) return static_cast<Index>(e);
+  }
+  return -1;
+}
+
+}  // namespace physface

@@ -1,0 +1,399 @@
+// The time step: one call per integrator, each a few whole-array updates around eval_acceleration.
+// Prescribed nodes (bone, jaw, lattice corners) have inverse mass 0: their acceleration is zero and
+// their velocity stays zero, so every integrator leaves them where the controls put them.
+#include "physface/sim/step.h"
+
+#include <chrono>
+#include <cmath>
+#include <sstream>
+
+#include "physface/sim/forces.h"
+#include "sim/implicit_internal.h"
+
+namespace physface {
+
+namespace {
+
+using Flat = Eigen::Map<Eigen::VectorXd>;
+inline Flat flat(Matrix3X& m) { return Flat(m.data(), m.size()); }
+
+void accel(const FaceModel& model, const SimState& s, const Matrix3X& x, const Matrix3X& v, SimScratch& scr,
+           Matrix3X& a) {
+  eval_acceleration(model, x.data(), v.data(), s.drive_target.data(), scr.f.data(), a.data());
+}
+
+// ---------------------------------------------------------------- implicit Euler
+// One Newton iteration of backward Euler on the velocity (Baraff & Witkin 1998 form):
+//   (M + h Gamma + h^2 K) dv = h (f(x) - Gamma v - h K v),  x += h (v + dv)
+// K = -df/dx from springs (geometric part clamped to stay positive semi-definite), volume terms
+// (Gauss-Newton part k_v/|V0| g g^T) and drives; the system is symmetric positive definite.
+
+ImplicitCache* build_cache(const FaceModel& model) {
+  auto* c = new ImplicitCache;
+  c->model = &model;
+  c->dof_of_node.assign(model.n_nodes, -1);
+  for (Index n : model.mobile_nodes) {
+    c->dof_of_node[n] = c->n_dofs;
+    c->n_dofs += 3;
+  }
+  std::vector<Eigen::Triplet<Real>> trip;
+  auto block = [&](Index p, Index q) {
+    const Index dp = c->dof_of_node[p], dq = c->dof_of_node[q];
+    if (dp < 0 || dq < 0) return;
+    for (int r = 0; r < 3; ++r)
+      for (int col = 0; col < 3; ++col) trip.emplace_back(dp + r, dq + col, 0.0);
+  };
+  for (Index n : model.mobile_nodes) block(n, n);
+  for (Index k = 0; k < model.n_springs; ++k) {
+    block(model.spring_i[k], model.spring_j[k]);
+    block(model.spring_j[k], model.spring_i[k]);
+  }
+  for (const auto& e : model.volumes)
+    for (int a = 0; a < e.n_nodes; ++a)
+      for (int b = 0; b < e.n_nodes; ++b) block(e.node[a], e.node[b]);
+  c->A.resize(c->n_dofs, c->n_dofs);
+  c->A.setFromTriplets(trip.begin(), trip.end());
+  c->A.makeCompressed();
+  auto offset = [&](Index p, Index q) -> int {
+    const Index dp = c->dof_of_node[p], dq = c->dof_of_node[q];
+    if (dp < 0 || dq < 0) return -1;
+    return static_cast<int>(&c->A.coeffRef(dp, dq) - c->A.valuePtr());
+  };
+  // the 9 entries of a block are not contiguous in column storage: store the (0,0) offset of each
+  // column; rows within a column are contiguous because the block's 3 rows are consecutive dofs
+  c->diag_block.assign(model.n_nodes, -1);
+  for (Index n : model.mobile_nodes) c->diag_block[n] = offset(n, n);
+  c->spring_block.resize(model.n_springs);
+  for (Index k = 0; k < model.n_springs; ++k) {
+    const Index i = model.spring_i[k], j = model.spring_j[k];
+    c->spring_block[k] = {offset(i, i), offset(j, j), offset(i, j), offset(j, i)};
+  }
+  c->volume_block.resize(model.volumes.size());
+  for (std::size_t v = 0; v < model.volumes.size(); ++v) {
+    const auto& e = model.volumes[v];
+    for (int a = 0; a < e.n_nodes; ++a)
+      for (int b = 0; b < e.n_nodes; ++b) c->volume_block[v].push_back(offset(e.node[a], e.node[b]));
+  }
+  c->rhs.setZero(c->n_dofs);
+  c->dv.setZero(c->n_dofs);
+  return c;
+}
+
+// adds a 3x3 block B (times s) at the block whose (0,0) entry is at `off`
+inline void add_block(ImplicitCache& c, int off, const Eigen::Matrix3d& B, Real s, Index col_dof) {
+  if (off < 0) return;
+  Real* val = c.A.valuePtr();
+  const int* outer = c.A.outerIndexPtr();
+  // column col_dof holds rows r0..r0+2 contiguously at off; next columns start at their own offset
+  const int col0_start = outer[col_dof];
+  const int rel = off - col0_start;
+  for (int col = 0; col < 3; ++col) {
+    const int base = outer[col_dof + col] + rel;
+    for (int r = 0; r < 3; ++r) val[base + r] += s * B(r, col);
+  }
+}
+
+void implicit_euler_step(const FaceModel& model, const SimOptions& opt, SimState& s, SimScratch& scr) {
+  if (!scr.implicit) scr.implicit = build_cache(model);
+  ImplicitCache& c = *scr.implicit;
+  const Real h = opt.dt;
+  const Real* x = s.x.data();
+  std::fill(c.A.valuePtr(), c.A.valuePtr() + c.A.nonZeros(), 0.0);
+  // mass and damping on the diagonal
+  for (Index n : model.mobile_nodes) {
+    const Eigen::Matrix3d D = (model.node_mass[n] + h * model.node_damping[n]) * Eigen::Matrix3d::Identity();
+    add_block(c, c.diag_block[n], D, 1.0, c.dof_of_node[n]);
+  }
+  // spring stiffness
+  const Real h2 = h * h;
+  for (Index k = 0; k < model.n_springs; ++k) {
+    const Index i = model.spring_i[k], j = model.spring_j[k];
+    const Vec3 r(x[3 * j] - x[3 * i], x[3 * j + 1] - x[3 * i + 1], x[3 * j + 2] - x[3 * i + 2]);
+    const Real len = r.norm();
+    if (len <= 0) continue;
+    const Real e = len - model.spring_rest[k];
+    const bool high = e > model.spring_knee[k];
+    const Real slope = high ? model.spring_beta[k] : model.spring_alpha[k];
+    const Real tension = biphasic_tension(e, model.spring_alpha[k], model.spring_beta[k], model.spring_knee[k],
+                                          model.spring_law);
+    const Vec3 u = r / len;
+    const Eigen::Matrix3d uu = u * u.transpose();
+    const Real geo = std::max<Real>(tension / len, 0.0);  // clamp: compressed springs would make K indefinite
+    const Eigen::Matrix3d B = slope * uu + geo * (Eigen::Matrix3d::Identity() - uu);
+    const auto& off = c.spring_block[k];
+    add_block(c, off[0], B, h2, c.dof_of_node[i] >= 0 ? c.dof_of_node[i] : 0);
+    add_block(c, off[1], B, h2, c.dof_of_node[j] >= 0 ? c.dof_of_node[j] : 0);
+    add_block(c, off[2], B, -h2, c.dof_of_node[j] >= 0 ? c.dof_of_node[j] : 0);
+    add_block(c, off[3], B, -h2, c.dof_of_node[i] >= 0 ? c.dof_of_node[i] : 0);
+  }
+  // volume stiffness (Gauss-Newton)
+  for (std::size_t v = 0; v < model.volumes.size(); ++v) {
+    const auto& e = model.volumes[v];
+    Vec3 g[4];
+    Eigen::Matrix<Real, 3, 6> G = Eigen::Matrix<Real, 3, 6>::Zero();
+    {
+      auto P = [&](int a) { return Vec3(x[3 * e.node[a]], x[3 * e.node[a] + 1], x[3 * e.node[a] + 2]); };
+      static constexpr int tets4[1][4] = {{0, 1, 2, 3}};
+      static constexpr int tets6[3][4] = {{0, 1, 2, 3}, {1, 2, 3, 4}, {2, 3, 4, 5}};
+      const int nt = e.n_nodes == 4 ? 1 : 3;
+      for (int t = 0; t < nt; ++t) {
+        const int* q = e.n_nodes == 4 ? tets4[t] : tets6[t];
+        const Vec3 a = P(q[0]), b = P(q[1]), cc = P(q[2]), d = P(q[3]);
+        const Vec3 ab = b - a, ac = cc - a, ad = d - a;
+        g[1] = ac.cross(ad) / 6.0;
+        g[2] = ad.cross(ab) / 6.0;
+        g[3] = ab.cross(ac) / 6.0;
+        g[0] = -(g[1] + g[2] + g[3]);
+        for (int m = 0; m < 4; ++m) G.col(q[m]) += g[m];
+      }
+    }
+    const Real w = e.stiffness / std::abs(e.rest_volume);
+    for (int a = 0; a < e.n_nodes; ++a)
+      for (int b = 0; b < e.n_nodes; ++b) {
+        const int off = c.volume_block[v][a * e.n_nodes + b];
+        if (off < 0) continue;
+        const Eigen::Matrix3d B = G.col(a) * G.col(b).transpose();
+        add_block(c, off, B, h2 * w, c.dof_of_node[e.node[b]]);
+      }
+  }
+  // drives
+  for (const DriveNode& d : model.drives)
+    if (c.dof_of_node[d.node] >= 0)
+      add_block(c, c.diag_block[d.node], d.stiffness * Eigen::Matrix3d::Identity(), h2, c.dof_of_node[d.node]);
+
+  // right-hand side h (f - Gamma v - h K v)
+  static_forces(model, x, s.drive_target.data(), scr.f.data());
+  Eigen::VectorXd& vm = c.dv;  // reuse as the mobile velocity vector
+  for (Index n : model.mobile_nodes) {
+    const Index d = c.dof_of_node[n];
+    for (int r = 0; r < 3; ++r) vm[d + r] = s.v(r, n);
+  }
+  // K v = (A - M - h Gamma) v / h^2
+  c.rhs.noalias() = c.A * vm;
+  for (Index n : model.mobile_nodes) {
+    const Index d = c.dof_of_node[n];
+    const Real md = model.node_mass[n] + h * model.node_damping[n];
+    for (int r = 0; r < 3; ++r) {
+      const Real kv = (c.rhs[d + r] - md * vm[d + r]) / h2;
+      c.rhs[d + r] = h * (scr.f(r, n) - model.node_damping[n] * s.v(r, n) - h * kv);
+    }
+  }
+  if (opt.linear_solver == LinearSolver::ldlt) {
+    if (!c.ldlt_analyzed) { c.ldlt.analyzePattern(c.A); c.ldlt_analyzed = true; }
+    c.ldlt.factorize(c.A);
+    c.dv = c.ldlt.solve(c.rhs);
+    c.last_iterations = 1;
+  } else {
+    c.cg.setTolerance(opt.cg_tolerance);
+    c.cg.setMaxIterations(opt.cg_max_iterations);
+    c.cg.compute(c.A);
+    c.dv = c.cg.solve(c.rhs);
+    c.last_iterations = static_cast<int>(c.cg.iterations());
+  }
+  for (Index n : model.mobile_nodes) {
+    const Index d = c.dof_of_node[n];
+    for (int r = 0; r < 3; ++r) {
+      s.v(r, n) += c.dv[d + r];
+      s.x(r, n) += h * s.v(r, n);
+    }
+  }
+}
+
+}  // namespace
+
+void step(const FaceModel& model, const SimOptions& opt, SimState& s, SimScratch& scr) {
+  const Real h = opt.dt;
+  auto X = flat(s.x), V = flat(s.v);
+  switch (opt.integrator) {
+    case Integrator::euler: {  // eq. 5 as printed: v first, then x with the new v
+      accel(model, s, s.x, s.v, scr, scr.a0);
+      V += h * flat(scr.a0);
+      X += h * V;
+      break;
+    }
+    case Integrator::explicit_euler: {  // forward Euler: both from the old state
+      accel(model, s, s.x, s.v, scr, scr.a0);
+      X += h * V;
+      V += h * flat(scr.a0);
+      break;
+    }
+    case Integrator::symplectic_euler: {  // x with the old v, then v from the force at the new x
+      X += h * V;
+      accel(model, s, s.x, s.v, scr, scr.a0);
+      V += h * flat(scr.a0);
+      break;
+    }
+    case Integrator::rk2_midpoint: {
+      accel(model, s, s.x, s.v, scr, scr.a0);
+      flat(scr.x1) = X + (0.5 * h) * V;
+      flat(scr.v1) = V + (0.5 * h) * flat(scr.a0);
+      accel(model, s, scr.x1, scr.v1, scr, scr.a1);
+      X += h * flat(scr.v1);
+      V += h * flat(scr.a1);
+      break;
+    }
+    case Integrator::rk2_heun: {
+      accel(model, s, s.x, s.v, scr, scr.a0);
+      flat(scr.x1) = X + h * V;
+      flat(scr.v1) = V + h * flat(scr.a0);
+      accel(model, s, scr.x1, scr.v1, scr, scr.a1);
+      X += (0.5 * h) * (V + flat(scr.v1));
+      V += (0.5 * h) * (flat(scr.a0) + flat(scr.a1));
+      break;
+    }
+    case Integrator::rk4: {
+      // k1..k4 for (x, v); scratch a0..a3 hold accelerations, x1/v1 the stage state. The stage
+      // velocities needed for x are V, V + h/2 a0, V + h/2 a1, V + h a2.
+      accel(model, s, s.x, s.v, scr, scr.a0);
+      flat(scr.x1) = X + (0.5 * h) * V;
+      flat(scr.v1) = V + (0.5 * h) * flat(scr.a0);
+      accel(model, s, scr.x1, scr.v1, scr, scr.a1);
+      flat(scr.x1) = X + (0.5 * h) * flat(scr.v1);
+      flat(scr.v1) = V + (0.5 * h) * flat(scr.a1);
+      accel(model, s, scr.x1, scr.v1, scr, scr.a2);
+      flat(scr.x1) = X + h * flat(scr.v1);
+      flat(scr.v1) = V + h * flat(scr.a2);
+      accel(model, s, scr.x1, scr.v1, scr, scr.a3);
+      // x gains h/6 (v1 + 2 v2 + 2 v3 + v4) = h/6 (6 v0 + h (a0 + a1 + a2))
+      X += h * V + (h * h / 6.0) * (flat(scr.a0) + flat(scr.a1) + flat(scr.a2));
+      V += (h / 6.0) * (flat(scr.a0) + 2.0 * flat(scr.a1) + 2.0 * flat(scr.a2) + flat(scr.a3));
+      break;
+    }
+    case Integrator::implicit_euler: implicit_euler_step(model, opt, s, scr); break;
+  }
+  s.t += h;
+  ++s.steps;
+}
+
+}  // namespace physface
+
+namespace physface {
+
+WatchdogReport check_state(const FaceModel& model, const SimOptions& opt, const WatchdogOptions& limits,
+                           const SimState& s) {
+  WatchdogReport r;
+  // NaN / Inf anywhere
+  for (Index n = 0; n < model.n_nodes; ++n)
+    if (!s.x.col(n).allFinite() || !s.v.col(n).allFinite()) {
+      r.ok = false;
+      r.what = "a NaN or infinite position/velocity";
+      r.worst_node = n;
+      return r;
+    }
+  // runaway speed: a node covering a large part of the model in one step
+  const Real speed_limit = limits.max_speed_factor * model.size() / opt.dt;
+  Real worst_speed = 0;
+  Index worst_node = -1;
+  for (Index n : model.mobile_nodes) {
+    const Real sp = s.v.col(n).norm();
+    if (sp > worst_speed) { worst_speed = sp; worst_node = n; }
+  }
+  if (worst_speed > speed_limit) {
+    r.ok = false;
+    r.what = "runaway speed";
+    r.worst_node = worst_node;
+    r.worst_value = worst_speed;
+    return r;
+  }
+  // absurd strain
+  Real worst_strain = 0;
+  Index worst_spring = -1;
+  for (Index k = 0; k < model.n_springs; ++k) {
+    const Real len = (s.x.col(model.spring_j[k]) - s.x.col(model.spring_i[k])).norm();
+    const Real strain = std::abs(len - model.spring_rest[k]) / model.spring_rest[k];
+    if (strain > worst_strain) { worst_strain = strain; worst_spring = k; }
+  }
+  if (worst_strain > limits.max_strain) {
+    r.ok = false;
+    r.what = "absurd strain";
+    r.worst_spring = worst_spring;
+    r.worst_value = worst_strain;
+  }
+  return r;
+}
+
+std::string watchdog_message(const FaceModel& model, const SimOptions& opt, const SimState& s,
+                             const WatchdogReport& r) {
+  std::ostringstream msg;
+  msg << "scene '" << model.name << "' diverged at step " << s.steps << " (t = " << s.t << "): " << r.what;
+  if (r.worst_spring >= 0) {
+    const Index k = r.worst_spring;
+    msg << " on " << spring_layer_name(model.spring_layer[k]) << " spring " << k << " (nodes " << model.spring_i[k] << "-"
+        << model.spring_j[k] << ", strain " << r.worst_value << ")";
+  } else if (r.worst_node >= 0) {
+    msg << " at " << node_layer_name(model.node_layer[r.worst_node]) << " node " << r.worst_node;
+    if (r.worst_value > 0) msg << " (speed " << r.worst_value << ")";
+  }
+  msg << " with " << integrator_name(opt.integrator) << ", dt = " << opt.dt
+      << ". Try a smaller dt (e.g. --dt " << opt.dt / 4 << "), the implicit integrator (--integrator implicit-euler), "
+      << "or a lower large-strain stiffness beta";
+  return msg.str();
+}
+
+Residual residual(const FaceModel& model, const SimState& s, SimScratch& scr) {
+  Residual r;
+  static_forces(model, s.x.data(), s.drive_target.data(), scr.f.data());
+  for (Index n : model.mobile_nodes) {
+    const Real f = scr.f.col(n).norm(), v = s.v.col(n).norm();
+    if (f > r.max_force) { r.max_force = f; r.worst_node = n; }
+    r.max_speed = std::max(r.max_speed, v);
+  }
+  return r;
+}
+
+EquilibriumSummary run_to_equilibrium(const FaceModel& model, const SimOptions& opt, const EquilibriumOptions& eq,
+                                      const WatchdogOptions& limits, SimState& s, SimScratch& scr) {
+  EquilibriumSummary sum;
+  const auto start = std::chrono::steady_clock::now();
+  const std::int64_t steps0 = s.steps;
+  const Real t0 = s.t;
+  for (;;) {
+    sum.final_residual = residual(model, s, scr);
+    if (sum.final_residual.max_speed <= eq.tol_speed && sum.final_residual.max_force <= eq.tol_force) {
+      sum.termination = Termination::converged;
+      break;
+    }
+    if (s.t - t0 >= eq.max_time) {
+      sum.termination = Termination::max_time;
+      break;
+    }
+    for (int k = 0; k < eq.check_every; ++k) step(model, opt, s, scr);
+    sum.watchdog = check_state(model, opt, limits, s);
+    if (!sum.watchdog.ok) {
+      sum.termination = Termination::diverged;
+      sum.message = watchdog_message(model, opt, s, sum.watchdog);
+      break;
+    }
+  }
+  sum.steps = s.steps - steps0;
+  sum.sim_time = s.t - t0;
+  sum.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (sum.termination == Termination::max_time) {
+    std::ostringstream msg;
+    msg << "scene '" << model.name << "' did not settle within max_time = " << eq.max_time
+        << " (largest speed " << sum.final_residual.max_speed << " vs tol_speed " << eq.tol_speed
+        << ", largest force " << sum.final_residual.max_force << " vs tol_force " << eq.tol_force
+        << "); raise max_time or loosen the tolerances";
+    sum.message = msg.str();
+  }
+  return sum;
+}
+
+bool run_for(const FaceModel& model, const SimOptions& opt, const WatchdogOptions& limits, Real duration,
+             SimState& s, SimScratch& scr, WatchdogReport* report) {
+  const auto n = static_cast<std::int64_t>(std::llround(duration / opt.dt));
+  for (std::int64_t k = 0; k < n; ++k) {
+    step(model, opt, s, scr);
+    if ((k + 1) % 10 == 0 || k + 1 == n) {
+      WatchdogReport r = check_state(model, opt, limits, s);
+      if (!r.ok) {
+        if (report) *report = r;
+        return false;
+      }
+    }
+  }
+  if (report) *report = WatchdogReport{};
+  return true;
+}
+
+}  // namespace physface
