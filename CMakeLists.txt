@@ -12,6 +12,8 @@ option(PHYSFACE_NATIVE "Tune for this machine's CPU (-march=native); off keeps t
 option(PHYSFACE_BUILD_TESTS "Build the GoogleTest suite" ON)
 
 add_compile_options(-Wall -Wextra)
+# no errno from sqrt and no trapping floating point: lets g++ vectorise the force loops
+add_compile_options(-fno-math-errno -fno-trapping-math)
 if(PHYSFACE_NATIVE)
   add_compile_options(-march=native)
 endif()
@@ -60,11 +62,17 @@ add_library(physface_analysis STATIC ${ANALYSIS_SOURCES})
 target_include_directories(physface_analysis PUBLIC include PRIVATE src)
 target_link_libraries(physface_analysis PUBLIC physface_core ${OpenCV_LIBS})
 
+# session: one scene loaded and built (shared by the executable and the tests)
+add_library(physface_session STATIC src/app/session.cpp)
+target_include_directories(physface_session PUBLIC include PRIVATE src)
+target_link_libraries(physface_session PUBLIC physface_core physface_io)
+
 # the application
 file(GLOB_RECURSE APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
+list(REMOVE_ITEM APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/app/session.cpp)
 add_executable(physface ${APP_SOURCES})
 target_include_directories(physface PRIVATE src)
-target_link_libraries(physface PRIVATE physface_core physface_io physface_render physface_analysis
+target_link_libraries(physface PRIVATE physface_session physface_core physface_io physface_render physface_analysis
   CLI11::CLI11 nlohmann_json::nlohmann_json PkgConfig::TOMLPP benchmark::benchmark ${OpenCV_LIBS})
 
 if(PHYSFACE_BUILD_TESTS)

@@ -6,9 +6,12 @@
 // - Eq. 13 puts the linear rigidity B on the left and the nonlinear, compression-only tension and
 //   the image force on the right, so M = (gamma/dt) I + B never changes while gamma/dt, b and the
 //   layout stay put. M is symmetric positive definite (B = sum_k b_k d_k d_k^T with d_k the
-//   second-difference stencil at node k), so it gets a sparse LDL^T (Eigen::SimplicialLDLT with a
-//   fill-reducing ordering: cyclic corner entries of closed contours cost nothing extra). Each step
-//   is then O(n): two back-substitutions (x and y as two right-hand-side columns).
+//   second-difference stencil at node k), so it gets a sparse LDL^T (Eigen::SimplicialLDLT in
+//   natural order: an open contour's pentadiagonal block has no fill, a closed contour's cyclic
+//   corner entries fill only its last two rows). L and 1/D are copied into plain arrays and each
+//   step does its own O(n) substitutions with x and y interleaved, as the node array stores them
+//   (perf on the speed test: ~14 us per solve of 1,100 nodes against ~45 us for Eigen's solve on
+//   an n x 2 right-hand side).
 // - The factorisation lives in the SnakeSet (shared_ptr, so a copied set reuses it) together with
 //   the values it was built from; evolve_snake compares them (O(n)) and refactors only on change,
 //   so a video sequence factors once.
@@ -34,7 +37,6 @@ namespace physface {
 namespace {
 using SparseMatrix = Eigen::SparseMatrix<Real>;
 using Triplet = Eigen::Triplet<Real>;
-using NodeRows = Eigen::Matrix<Real, Eigen::Dynamic, 2>;  // n x 2: one right-hand side per axis
 
 bool fail(std::string* why, const std::string& message) {
   if (why) *why = message;

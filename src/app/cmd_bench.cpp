@@ -3,6 +3,7 @@
 #include <benchmark/benchmark.h>
 #include <nlohmann/json.hpp>
 
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -56,24 +57,28 @@ Runner add_bench(CLI::App& app) {
         // a non-trivial state: small deterministic displacement of every mobile node
         for (Index n : m.mobile_nodes) s.x.col(n) += 0.01 * Vec3(std::sin(n), std::cos(1.3 * n), std::sin(0.7 * n));
         SimScratch scr = make_scratch(m);
+        const auto t0 = std::chrono::steady_clock::now();
         for (auto _ : st) step(m, opt, s, scr);
+        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         benchmark::DoNotOptimize(s.x.data());
         st.counters["steps/s"] = benchmark::Counter(static_cast<double>(st.iterations()), benchmark::Counter::kIsRate);
         st.counters["ns/spring"] = benchmark::Counter(static_cast<double>(st.iterations()) * 2 * m.n_springs,
                                                       benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
-        row->steps_per_s = st.counters["steps/s"];
-        row->ns_per_spring = st.counters["ns/spring"] * 1e9;
+        row->steps_per_s = static_cast<double>(st.iterations()) / secs;
+        row->ns_per_spring = secs * 1e9 / (static_cast<double>(st.iterations()) * 2 * m.n_springs);
       });
       auto* ref_row = &rows.emplace_back(Row{c->name, "plain reference rk2", 0, 0, m.n_springs});
       benchmark::RegisterBenchmark(("reference_rk2/" + c->name).c_str(), [&m, opt, ref_row](benchmark::State& st) {
         ReferenceRk2 ref(m);
+        const auto t0 = std::chrono::steady_clock::now();
         for (auto _ : st) ref.step(opt.dt);
+        const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         benchmark::DoNotOptimize(ref.checksum());
         st.counters["steps/s"] = benchmark::Counter(static_cast<double>(st.iterations()), benchmark::Counter::kIsRate);
         st.counters["ns/spring"] = benchmark::Counter(static_cast<double>(st.iterations()) * 2 * m.n_springs,
                                                       benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
-        ref_row->steps_per_s = st.counters["steps/s"];
-        ref_row->ns_per_spring = st.counters["ns/spring"] * 1e9;
+        ref_row->steps_per_s = static_cast<double>(st.iterations()) / secs;
+        ref_row->ns_per_spring = secs * 1e9 / (static_cast<double>(st.iterations()) * 2 * m.n_springs);
       });
     }
     std::string min_time = *quick ? "--benchmark_min_time=0.2" : "--benchmark_min_time=2";

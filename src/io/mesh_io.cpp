@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <map>
 #include <sstream>
 #include <unistd.h>
@@ -41,10 +42,16 @@ Status obj_vertex_order(const std::string& path, std::vector<Key>* out) {
   while (std::getline(in, line)) {
     ++line_no;
     if (line.size() < 2 || line[0] != 'v' || (line[1] != ' ' && line[1] != '\t')) continue;
-    std::istringstream ss(line.substr(2));
-    double x, y, z;
-    if (!(ss >> x >> y >> z))
-      return Status::error(path + ":" + std::to_string(line_no) + ": malformed vertex line");
+    // strtod, unlike operator>>, reads "nan" and "inf", so those are reported as such
+    const char* p = line.c_str() + 2;
+    char* end = nullptr;
+    double xyz[3];
+    for (double& c : xyz) {
+      c = std::strtod(p, &end);
+      if (end == p) return Status::error(path + ":" + std::to_string(line_no) + ": malformed vertex line");
+      p = end;
+    }
+    const double x = xyz[0], y = xyz[1], z = xyz[2];
     if (!std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
       return Status::error(path + ":" + std::to_string(line_no) + ": vertex " + std::to_string(out->size()) +
                            " has a NaN or infinite coordinate");
@@ -157,6 +164,33 @@ Status write_mesh(const std::string& path, const Matrix3X& vertices, const Matri
   if (!fs::is_directory(dir, ec)) return Status::error(path + ": the directory " + dir.string() + " does not exist");
   if (access(dir.c_str(), W_OK) != 0) return Status::error(path + ": the directory " + dir.string() + " is not writable");
 
+  const fs::path tmp = dir / ("." + target.filename().string() + ".tmp" + std::to_string(getpid()) + ext);
+  auto finish = [&]() -> Status {
+    std::error_code rc;
+    fs::rename(tmp, target, rc);
+    if (rc) {
+      fs::remove(tmp, rc);
+      return Status::error(path + ": could not move the finished file into place (" + rc.message() + ")");
+    }
+    return Status::success();
+  };
+  if (ext == ".obj") {
+    // assimp 5.2's OBJ exporter renumbers vertices in first-use order, which would break landmark
+    // ids; OBJ is simple enough to write directly in the mesh's own order
+    {
+      std::ofstream out(tmp);
+      out << "# written by physface\n" << std::setprecision(9);
+      for (Index v = 0; v < vertices.cols(); ++v)
+        out << "v " << vertices(0, v) << " " << vertices(1, v) << " " << vertices(2, v) << "\n";
+      for (Index t = 0; t < triangles.cols(); ++t)
+        out << "f " << triangles(0, t) + 1 << " " << triangles(1, t) + 1 << " " << triangles(2, t) + 1 << "\n";
+      if (!out) {
+        fs::remove(tmp, ec);
+        return Status::error(path + ": writing failed");
+      }
+    }
+    return finish();
+  }
   aiScene scene;
   scene.mRootNode = new aiNode();
   scene.mMaterials = new aiMaterial*[1]{new aiMaterial()};
@@ -181,18 +215,12 @@ Status write_mesh(const std::string& path, const Matrix3X& vertices, const Matri
     face.mIndices = new unsigned[3];
     for (int k = 0; k < 3; ++k) face.mIndices[k] = static_cast<unsigned>(triangles(k, t));
   }
-  const fs::path tmp = dir / ("." + target.filename().string() + ".tmp" + std::to_string(getpid()) + ext);
   Assimp::Exporter exporter;
   if (exporter.Export(&scene, format, tmp.string()) != AI_SUCCESS) {
     fs::remove(tmp, ec);
     return Status::error(path + ": assimp could not write the mesh (" + std::string(exporter.GetErrorString()) + ")");
   }
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    return Status::error(path + ": could not move the finished file into place (" + ec.message() + ")");
-  }
-  return Status::success();
+  return finish();
 }
 
 }  // namespace physface

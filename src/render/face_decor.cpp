@@ -97,6 +97,36 @@ Status check_ids(const std::vector<Index>& ids, const char* name, Index n_vertic
 
 }  // namespace
 
+bool FaceDecor::is_valid(std::string* why) const {
+  auto fail = [&](const std::string& message) {
+    if (why) *why = "face decor: " + message;
+    return false;
+  };
+  auto finite_points = [](const std::vector<Vec3>& points) {
+    return std::all_of(points.begin(), points.end(), [](const Vec3& p) { return p.allFinite(); });
+  };
+  if (eyes) {
+    if (!eye_centre[0].allFinite() || !eye_centre[1].allFinite()) return fail("eye centres must be finite");
+    if (!(eye_radius > 0) || !std::isfinite(eye_radius)) return fail("eye_radius must be positive");
+    if (!(iris_radius >= 0) || !(iris_radius < eye_radius * kPi))
+      return fail("iris_radius must be in [0, pi x eye_radius)");
+    if (!gaze.allFinite() || gaze.norm() < 1e-9) return fail("gaze must be a finite non-zero vector");
+  }
+  if (teeth) {
+    if (!(tooth_height > 0) || !(tooth_depth > 0) || !std::isfinite(tooth_height) || !std::isfinite(tooth_depth))
+      return fail("tooth_height and tooth_depth must be positive");
+    if (!finite_points(upper_teeth_arc) || !finite_points(lower_teeth_arc)) return fail("teeth arcs must be finite");
+  }
+  if (mouth_cavity) {
+    if (!cavity_centre.allFinite() || !cavity_radii.allFinite() || !(cavity_radii.minCoeff() > 0))
+      return fail("cavity_centre must be finite and cavity_radii positive");
+  }
+  if ((teeth || mouth_cavity) &&
+      (!jaw_pivot.allFinite() || !jaw_axis.allFinite() || jaw_axis.norm() < 1e-9 || !std::isfinite(jaw_angle_deg)))
+    return fail("jaw_pivot, jaw_axis (non-zero) and jaw_angle_deg must be finite");
+  return true;
+}
+
 FaceFeatureIds mediapipe_face_feature_ids() {
   FaceFeatureIds ids;
   ids.right_eye_ring = {33, 246, 161, 160, 159, 158, 157, 173, 133, 155, 154, 153, 145, 144, 163, 7};
@@ -240,16 +270,16 @@ void append_eyeball(const Vec3& centre, Real radius, Real iris_radius, const Vec
     Real angle;
     Vec3 colour;
   };
-  std::vector<Ring> rings = {{0.0, pupil},
-                             {pupil_angle, pupil},
-                             {pupil_angle, iris_inner},
-                             {0.5 * (pupil_angle + iris_angle), 0.5 * (iris_inner + iris_outer)},
-                             {0.9 * iris_angle, iris_outer},
-                             {iris_angle, limbus},
-                             {iris_angle, sclera}};
-  constexpr int kScleraRings = 16;
+  constexpr int kIrisRings = 7, kScleraRings = 16;
+  std::array<Ring, kIrisRings + kScleraRings> rings{{{0.0, pupil},
+                                                     {pupil_angle, pupil},
+                                                     {pupil_angle, iris_inner},
+                                                     {0.5 * (pupil_angle + iris_angle), 0.5 * (iris_inner + iris_outer)},
+                                                     {0.9 * iris_angle, iris_outer},
+                                                     {iris_angle, limbus},
+                                                     {iris_angle, sclera}}};
   for (int k = 1; k <= kScleraRings; ++k)
-    rings.push_back({iris_angle + (kPi - iris_angle) * k / kScleraRings, sclera});
+    rings[kIrisRings + k - 1] = {iris_angle + (kPi - iris_angle) * k / kScleraRings, sclera};
 
   Vec3 u, v;
   const Vec3 g = gaze.normalized();

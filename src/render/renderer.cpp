@@ -182,6 +182,7 @@ Status Renderer::render(const RenderScene& scene, const RenderOptions& options, 
   std::string why;
   if (!options.is_valid(&why)) return Status::error("render options: " + why);
   if (!scene.camera.is_valid(&why)) return Status::error("render camera: " + why);
+  if (!scene.decor.is_valid(&why)) return Status::error("render " + why);
   for (std::size_t i = 0; i < scene.surfaces.size(); ++i) {
     Status layer_status = check_layer(scene.surfaces[i], i);
     if (!layer_status) return layer_status;

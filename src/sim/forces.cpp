@@ -7,6 +7,7 @@
 // docs/benchmarks.md). Terms a scene does not have (volume, drives, gravity) are skipped entirely.
 #include "physface/sim/forces.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace physface {
@@ -64,6 +65,62 @@ void add_spring_forces(const FaceModel& model, const Real* __restrict x, Real* _
   }
 }
 
+ForceBuffers make_force_buffers(const FaceModel& model) {
+  ForceBuffers b;
+  b.fx.assign(model.n_springs, 0.0);
+  b.fy.assign(model.n_springs, 0.0);
+  b.fz.assign(model.n_springs, 0.0);
+  return b;
+}
+
+namespace {
+
+// pass 1: branch-free so that g++ turns it into gathers + packed sqrt/div
+__attribute__((target_clones("arch=x86-64-v3", "default")))
+void spring_force_vectors(Index n, const Index* __restrict si, const Index* __restrict sj, const Real* __restrict rest,
+                          const Real* __restrict alpha, const Real* __restrict beta, const Real* __restrict knee,
+                          bool paper, const Real* __restrict x, Real* __restrict fx, Real* __restrict fy,
+                          Real* __restrict fz) {
+  // paper law: beta * e = beta * (over + knee); continuous: alpha * knee + beta * over
+  const Real p = paper ? 1.0 : 0.0;
+  for (Index k = 0; k < n; ++k) {
+    const Index i = 3 * si[k], j = 3 * sj[k];
+    const Real dx = x[j] - x[i], dy = x[j + 1] - x[i + 1], dz = x[j + 2] - x[i + 2];
+    const Real len = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const Real e = len - rest[k];
+    const Real over = e - knee[k];
+    const Real low = alpha[k] * e;
+    const Real high = (1.0 - p) * alpha[k] * knee[k] + beta[k] * (over + p * knee[k]);
+    const Real tension = over <= 0 ? low : high;
+    // coincident ends have dx = dy = dz = 0, so the huge quotient still gives a zero force
+    const Real s = tension / std::max(len, Real(1e-300));
+    fx[k] = s * dx;
+    fy[k] = s * dy;
+    fz[k] = s * dz;
+  }
+}
+
+}  // namespace
+
+void add_spring_forces_fast(const FaceModel& model, const Real* __restrict x, Real* __restrict f, ForceBuffers& b) {
+  const Index n = model.n_springs;
+  spring_force_vectors(n, model.spring_i.data(), model.spring_j.data(), model.spring_rest.data(),
+                       model.spring_alpha.data(), model.spring_beta.data(), model.spring_knee.data(),
+                       model.spring_law == SpringLaw::paper, x, b.fx.data(), b.fy.data(), b.fz.data());
+  // pass 2: scatter
+  const Index* __restrict si = model.spring_i.data();
+  const Index* __restrict sj = model.spring_j.data();
+  for (Index k = 0; k < n; ++k) {
+    const Index i = 3 * si[k], j = 3 * sj[k];
+    f[i] += b.fx[k];
+    f[i + 1] += b.fy[k];
+    f[i + 2] += b.fz[k];
+    f[j] -= b.fx[k];
+    f[j + 1] -= b.fy[k];
+    f[j + 2] -= b.fz[k];
+  }
+}
+
 Real element_volume(const VolumeElement& e, const Real* x) {
   if (e.n_nodes == 4) return tet_volume(at(x, e.node[0]), at(x, e.node[1]), at(x, e.node[2]), at(x, e.node[3]));
   Real v = 0;
@@ -105,7 +162,7 @@ void add_drive_forces(const FaceModel& model, const Real* x, const Real* target,
   }
 }
 
-void static_forces(const FaceModel& model, const Real* x, const Real* drive_target, Real* f) {
+void static_forces(const FaceModel& model, const Real* x, const Real* drive_target, Real* f, ForceBuffers& buffers) {
   const Index n3 = 3 * model.n_nodes;
   if (model.has_gravity) {
     for (Index n = 0; n < model.n_nodes; ++n) {
@@ -117,14 +174,14 @@ void static_forces(const FaceModel& model, const Real* x, const Real* drive_targ
   } else {
     for (Index k = 0; k < n3; ++k) f[k] = 0;
   }
-  add_spring_forces(model, x, f);
+  add_spring_forces_fast(model, x, f, buffers);
   if (model.has_volume()) add_volume_forces(model, x, f);
   if (model.has_drives()) add_drive_forces(model, x, drive_target, f);
 }
 
 void eval_acceleration(const FaceModel& model, const Real* x, const Real* v, const Real* drive_target, Real* f,
-                       Real* a) {
-  static_forces(model, x, drive_target, f);
+                       ForceBuffers& buffers, Real* a) {
+  static_forces(model, x, drive_target, f, buffers);
   // a_i = (f_i - gamma_i v_i) / m_i; fixed nodes have inv_mass 0 and stay still
   const Real* __restrict inv_m = model.node_inv_mass.data();
   const Real* __restrict gamma = model.node_damping.data();

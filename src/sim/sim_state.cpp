@@ -18,12 +18,13 @@ SimScratch make_scratch(const FaceModel& model) {
   SimScratch s;
   const Index n = model.n_nodes;
   for (Matrix3X* m : {&s.f, &s.a0, &s.a1, &s.a2, &s.a3, &s.x1, &s.v1}) m->setZero(3, n);
+  s.springs = make_force_buffers(model);
   return s;
 }
 
 SimScratch::SimScratch(SimScratch&& o) noexcept
     : f(std::move(o.f)), a0(std::move(o.a0)), a1(std::move(o.a1)), a2(std::move(o.a2)), a3(std::move(o.a3)),
-      x1(std::move(o.x1)), v1(std::move(o.v1)), implicit(o.implicit) {
+      x1(std::move(o.x1)), v1(std::move(o.v1)), springs(std::move(o.springs)), implicit(o.implicit) {
   o.implicit = nullptr;
 }
 
@@ -31,7 +32,7 @@ SimScratch& SimScratch::operator=(SimScratch&& o) noexcept {
   if (this != &o) {
     delete implicit;
     f = std::move(o.f); a0 = std::move(o.a0); a1 = std::move(o.a1); a2 = std::move(o.a2); a3 = std::move(o.a3);
-    x1 = std::move(o.x1); v1 = std::move(o.v1);
+    x1 = std::move(o.x1); v1 = std::move(o.v1); springs = std::move(o.springs);
     implicit = o.implicit;
     o.implicit = nullptr;
   }

@@ -19,7 +19,7 @@ inline Flat flat(Matrix3X& m) { return Flat(m.data(), m.size()); }
 
 void accel(const FaceModel& model, const SimState& s, const Matrix3X& x, const Matrix3X& v, SimScratch& scr,
            Matrix3X& a) {
-  eval_acceleration(model, x.data(), v.data(), s.drive_target.data(), scr.f.data(), a.data());
+  eval_acceleration(model, x.data(), v.data(), s.drive_target.data(), scr.f.data(), scr.springs, a.data());
 }
 
 // ---------------------------------------------------------------- implicit Euler
@@ -162,7 +162,7 @@ void implicit_euler_step(const FaceModel& model, const SimOptions& opt, SimState
       add_block(c, c.diag_block[d.node], d.stiffness * Eigen::Matrix3d::Identity(), h2, c.dof_of_node[d.node]);
 
   // right-hand side h (f - Gamma v - h K v)
-  static_forces(model, x, s.drive_target.data(), scr.f.data());
+  static_forces(model, x, s.drive_target.data(), scr.f.data(), scr.springs);
   Eigen::VectorXd& vm = c.dv;  // reuse as the mobile velocity vector
   for (Index n : model.mobile_nodes) {
     const Index d = c.dof_of_node[n];
@@ -332,7 +332,7 @@ std::string watchdog_message(const FaceModel& model, const SimOptions& opt, cons
 
 Residual residual(const FaceModel& model, const SimState& s, SimScratch& scr) {
   Residual r;
-  static_forces(model, s.x.data(), s.drive_target.data(), scr.f.data());
+  static_forces(model, s.x.data(), s.drive_target.data(), scr.f.data(), scr.springs);
   for (Index n : model.mobile_nodes) {
     const Real f = scr.f.col(n).norm(), v = s.v.col(n).norm();
     if (f > r.max_force) { r.max_force = f; r.worst_node = n; }

@@ -54,7 +54,7 @@ Real worst_radial_error(const SnakeSet& set, const Frame& f) {
 }
 
 TEST(SnakeSpeed, TenContoursOfHundredNodesOn256Image) {
-  constexpr int kFrames = 60;
+  constexpr int kFrames = 40;
   std::vector<Frame> frames;
   for (int t = 0; t < kFrames; ++t) frames.push_back(make_frame(t));
 

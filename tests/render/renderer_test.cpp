@@ -12,6 +12,11 @@
 
 #include "physface/render/renderer.h"
 
+// Mesa's OSMesaCreateContextAttribs leaks about 200 bytes per context (libOSMesa 22.3.6, seen
+// with LeakSanitizer even after OSMesaDestroyContext); keep sanitizer runs of this binary green.
+// LeakSanitizer reads this hook when it is linked in; other builds never call it.
+extern "C" const char* __lsan_default_suppressions() { return "leak:libOSMesa.so\n"; }
+
 namespace physface {
 namespace {
 
@@ -29,8 +34,7 @@ std::string face_mesh_path() {
   if (const char* env = std::getenv("PHYSFACE_FACE_MESH")) candidates.push_back(env);
   const std::string name = "mediapipe_canonical_face_model_open.obj";
 #ifdef PHYSFACE_ASSET_DIR
-  candidates.push_back(std::string(PHYSFACE_ASSET_DIR) + "/meshes/" + name);
-  candidates.push_back(std::string(PHYSFACE_ASSET_DIR) + "/" + name);
+  candidates.push_back(std::string(PHYSFACE_ASSET_DIR) + "/faces/" + name);
 #endif
 #ifdef PHYSFACE_TEST_DATA
   candidates.push_back(std::string(PHYSFACE_TEST_DATA) + "/" + name);
@@ -289,6 +293,12 @@ TEST(Renderer, RenderReportsInvalidOptionsAndScenes) {
   scene = face_scene("frontal", false);
   scene.camera.elevation_deg = 95;
   EXPECT_FALSE(osmesa().render(scene, options(64), &image).ok);
+
+  scene = face_scene("frontal", true);
+  scene.decor.eye_radius = -1;
+  status = osmesa().render(scene, options(64), &image);
+  EXPECT_FALSE(status.ok);
+  EXPECT_NE(status.message.find("eye_radius"), std::string::npos) << status.message;
 }
 
 // ---- the face ----

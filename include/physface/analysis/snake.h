@@ -41,7 +41,8 @@ struct SnakeSet {
   Matrix2X x;                     // (2 x n_nodes) node positions x_i
   Eigen::VectorXd a;              // (n_nodes) tension a of spring i, eq. 9 (compression only in
                                   // the T&W model; tension alpha in the KWT model)
-  Eigen::VectorXd b;              // (n_nodes) rigidity b_i of node i, eq. 10
+  Eigen::VectorXd b;              // (n_nodes) rigidity b_i of node i, eq. 10 (no effect at the
+                                  // end nodes of open contours, which carry no curvature term)
   Eigen::VectorXd rest_length;    // (n_nodes) rest length l_i of spring i, eq. 8
   Matrix2X user_force;            // (2 x n_nodes) user forces f^u_i, eq. 12 (zero by default)
   std::vector<SnakeContour> contours;  // tile [0, n_nodes) in order
@@ -74,7 +75,8 @@ struct SnakeSet {
 /// The dynamics evolve_snake() integrates.
 enum class SnakeModel {
   /// T&W90 eq. 8-13: tension only in compression, evaluated explicitly (right-hand side); rigidity
-  /// implicit; matrix (gamma/dt) I + B symmetric positive definite, factored by sparse LDL^T.
+  /// implicit; matrix (gamma/dt) I + B symmetric positive definite, factored by sparse LDL^T:
+  ///   (gamma/dt) x^{t+dt} + B x^{t+dt} = (gamma/dt) x^t + alpha(x^t) - p grad P(x^t) + f^u.
   terzopoulos_waters,
   /// Kass, Witkin & Terzopoulos 1988 as scikit-image's active_contour (0.19) implements it: tension
   /// (always on) and rigidity both implicit, open ends handled by skimage's replaced matrix rows and
@@ -116,7 +118,9 @@ struct SnakeSummary {
 SnakeSummary evolve_snake(const Potential& potential, const SnakeOptions& options, SnakeSet* set);
 
 /// Tension forces alpha_i of eq. 8 with a_i of eq. 9 (compression only) for the current positions;
-/// *alpha is resized to 2 x n_nodes.
+/// *alpha is resized to 2 x n_nodes. As printed, alpha_i is the force the springs exert on node i
+/// (a compressed spring pushes its nodes apart), so eq. 13 adds it on the right-hand side; the
+/// printed "- alpha" would make compressed springs collapse (docs/snakes.md).
 void snake_tension_forces(const SnakeSet& set, Matrix2X* alpha);
 /// Rigidity forces beta_i of eq. 10 (beta = B x) for positions `x` (2 x n_nodes) of `set`'s layout;
 /// *beta is resized to 2 x n_nodes. Free ends: curvature terms exist at interior nodes only.

@@ -3,6 +3,7 @@
 // as in Waters' face model: rigid parts that the tissue simulation does not move, except that the
 // lower teeth and the floor of the mouth cavity turn with the jaw.
 #include <array>
+#include <string>
 #include <vector>
 
 #include "physface/core/status.h"
@@ -36,6 +37,9 @@ struct FaceDecor {
   Vec3 jaw_pivot = Vec3::Zero();       // a point on the hinge axis
   Vec3 jaw_axis = Vec3::UnitX();       // unit hinge axis; a positive angle opens the mouth
   Real jaw_angle_deg = 0;              // current jaw rotation, degrees
+
+  /// False (with the reason in *why) when an enabled part has non-finite or non-positive sizes.
+  bool is_valid(std::string* why) const;
 };
 
 /// Vertex ids of the contours the decor is fitted to (ids into the rest surface's columns).

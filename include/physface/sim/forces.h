@@ -12,8 +12,19 @@ inline Real biphasic_tension(Real e, Real alpha, Real beta, Real knee, SpringLaw
   return law == SpringLaw::paper ? beta * e : alpha * knee + beta * (e - knee);
 }
 
-/// g_i of eq. 2: sums every spring's force into f (restoring, so f = -g).
+/// Per-spring work buffers of the fast spring pass (sized once by make_force_buffers).
+struct ForceBuffers {
+  std::vector<Real> fx, fy, fz;  // (n_springs) force of each spring on its first node
+};
+ForceBuffers make_force_buffers(const FaceModel& model);
+
+/// g_i of eq. 2: sums every spring's force into f (restoring, so f = -g). One plain pass.
 void add_spring_forces(const FaceModel& model, const Real* x, Real* f);
+
+/// The same sum in two passes: every spring's force vector first (a loop without scatter that the
+/// compiler vectorises, compiled for AVX2 with a portable fallback chosen at run time), then
+/// the scatter into the nodes. Identical results to add_spring_forces up to rounding.
+void add_spring_forces_fast(const FaceModel& model, const Real* x, Real* f, ForceBuffers& buffers);
 
 /// -q_i: volume-restoration forces from E = k_v (V - V0)^2 / (2 |V0|) per element (§3.3).
 void add_volume_forces(const FaceModel& model, const Real* x, Real* f);
@@ -30,11 +41,11 @@ inline Real tet_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& 
 Real element_volume(const VolumeElement& element, const Real* x);
 
 /// Total static force (springs, volume, drives, gravity; no damping) into f, zeroed first.
-void static_forces(const FaceModel& model, const Real* x, const Real* drive_target, Real* f);
+void static_forces(const FaceModel& model, const Real* x, const Real* drive_target, Real* f, ForceBuffers& buffers);
 
 /// Acceleration a = M^-1 (f_static - gamma v) for every node (0 on fixed nodes); a zeroed first.
 void eval_acceleration(const FaceModel& model, const Real* x, const Real* v, const Real* drive_target,
-                       Real* f_scratch, Real* a);
+                       Real* f_scratch, ForceBuffers& buffers, Real* a);
 
 /// Elastic potential energy (springs + volume + drives - gravity work), for energy tests.
 Real potential_energy(const FaceModel& model, const Real* x, const Real* drive_target);

@@ -4,6 +4,7 @@
 
 #include "physface/core/types.h"
 #include "physface/model/face_model.h"
+#include "physface/sim/forces.h"
 
 namespace physface {
 
@@ -23,6 +24,7 @@ struct SimScratch {
   Matrix3X f;            // force accumulator
   Matrix3X a0, a1, a2, a3;
   Matrix3X x1, v1;       // intermediate stage state
+  ForceBuffers springs;  // per-spring force vectors of the fast spring pass
   // implicit Euler: mobile-DOF maps and a reusable sparse matrix live in ImplicitCache
   struct ImplicitCache* implicit = nullptr;
   SimScratch() = default;

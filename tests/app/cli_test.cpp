@@ -1,0 +1,131 @@
+// The command line as a user runs it: goldens, exit codes, messages, no partial output.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int code = -1;
+  std::string output;  // stdout + stderr
+};
+
+CliRun run(const std::string& args) {
+  const std::string cmd = std::string(PHYSFACE_BINARY) + " " + args + " 2>&1";
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  while (fgets(buf.data(), buf.size(), p)) r.output += buf.data();
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string tmp(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / "physface_cli_test";
+  fs::create_directories(dir);
+  return (dir / name).string();
+}
+
+std::string golden(const std::string& name) { return std::string(PHYSFACE_GOLDEN_DIR) + "/" + name; }
+
+int lines(const std::string& s) {
+  int n = 0;
+  for (char c : s) n += c == '\n';
+  return n;
+}
+
+// goldens: equilibria must match within 1e-6 (mesh units) -- far below the equilibrium tolerance
+// effect (~1e-4) yet above last-bit differences between builds
+TEST(Golden, LatticeEquilibriumMatches) {
+  const std::string out = tmp("lattice.obj");
+  const CliRun r = run("equilibrium --scene lattice -o " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const CliRun c = run("compare " + out + " " + golden("lattice.obj") + " --tol 1e-6");
+  EXPECT_EQ(c.code, 0) << c.output;
+}
+
+TEST(Golden, PatchWithItsMuscleMatches) {
+  const std::string out = tmp("patch.obj");
+  const CliRun r = run("equilibrium --scene patch --muscle patch_muscle=0.8 -o " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const CliRun c = run("compare " + out + " " + golden("patch_muscle.obj") + " --tol 1e-6");
+  EXPECT_EQ(c.code, 0) << c.output;
+}
+
+TEST(Golden, SameInputsGiveIdenticalBits) {
+  const std::string a = tmp("det_a.obj"), b = tmp("det_b.obj");
+  ASSERT_EQ(run("equilibrium --scene patch --muscle patch_muscle=0.5 -o " + a).code, 0);
+  ASSERT_EQ(run("equilibrium --scene patch --muscle patch_muscle=0.5 -o " + b).code, 0);
+  std::ifstream fa(a), fb(b);
+  std::stringstream sa, sb;
+  sa << fa.rdbuf();
+  sb << fb.rdbuf();
+  EXPECT_EQ(sa.str(), sb.str());
+}
+
+TEST(Compare, ExitCodesFollowTheTolerance) {
+  const std::string g = golden("lattice.obj");
+  EXPECT_EQ(run("compare " + g + " " + g).code, 0);
+  EXPECT_EQ(run("compare " + g + " " + golden("patch_muscle.obj")).code, 2);  // different vertex counts
+  const std::string rest = tmp("lattice_rest.obj");
+  ASSERT_EQ(run("equilibrium --scene lattice --set lattice.gravity=[0.0,0.0,0.0] -o " + rest).code, 0);
+  EXPECT_EQ(run("compare " + rest + " " + g + " --tol 1e-6").code, 1);
+  EXPECT_EQ(run("compare /nonexistent.obj " + g).code, 2);
+}
+
+void expect_clean_failure(const std::string& args, const std::string& must_mention, const std::string& out) {
+  fs::remove(out);
+  const CliRun r = run(args + " -o " + out);
+  EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+  EXPECT_EQ(lines(r.output), 1) << r.output;
+  EXPECT_NE(r.output.find(must_mention), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out)) << args;
+}
+
+TEST(BadInput, EachGetsOneClearLineExitTwoAndNoOutput) {
+  const std::string out = tmp("bad.obj");
+  std::ofstream(tmp("notamesh.obj")) << "hello\nworld\n";
+  std::ofstream(tmp("nan.obj")) << "v 0 0 0\nv 1 nan 0\nv 0 1 0\nf 1 2 3\n";
+  std::ofstream(tmp("empty.obj")) << "# nothing here\n";
+  std::ofstream(tmp("bad_scene.toml")) << "[scene]\nkind = \"lattice\"\n[sim]\ndt = \"fast\"\n";
+  std::ofstream(tmp("unknown_key.toml")) << "[scene]\nkind = \"lattice\"\n[sim]\ntimestep = 0.1\n";
+  expect_clean_failure("equilibrium --set scene.mesh=\"/nonexistent/face.obj\"", "/nonexistent/face.obj", out);
+  expect_clean_failure("equilibrium --set scene.mesh=\"" + tmp("notamesh.obj") + "\"", "notamesh.obj", out);
+  expect_clean_failure("equilibrium --set scene.mesh=\"" + tmp("nan.obj") + "\"", "NaN", out);
+  expect_clean_failure("equilibrium --set scene.mesh=\"" + tmp("empty.obj") + "\"", "empty.obj", out);
+  expect_clean_failure("equilibrium --scene lattice --dt -1", "sim.dt", out);
+  expect_clean_failure("equilibrium --scene " + tmp("bad_scene.toml"), "bad_scene.toml:4", out);
+  expect_clean_failure("equilibrium --scene " + tmp("unknown_key.toml"), "sim.timestep: unknown key", out);
+  expect_clean_failure("equilibrium --scene nosuchscene", "nosuchscene", out);
+  expect_clean_failure("equilibrium --scene lattice --integrator rk9", "rk9", out);
+  const CliRun r = run("equilibrium --scene lattice -o /nonexistent_dir/out.obj");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.output.find("/nonexistent_dir"), std::string::npos) << r.output;
+}
+
+TEST(Info, PrintsNodesSpringsAndElementsPerLayer) {
+  const CliRun r = run("info --scene face");
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* s : {"epidermis", "dermis", "subcutaneous", "muscle", "bone", "tetrahedra", "prisms"})
+    EXPECT_NE(r.output.find(s), std::string::npos) << s;
+  EXPECT_EQ(run("info --help").code, 0);
+}
+
+TEST(Watchdog, DivergenceIsReportedAndNothingIsWritten) {
+  const std::string out = tmp("diverged.obj");
+  fs::remove(out);
+  const CliRun r = run("equilibrium --scene lattice --integrator explicit-euler --dt 2.0 -o " + out);
+  EXPECT_EQ(r.code, 3) << r.output;
+  EXPECT_NE(r.output.find("diverged"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("smaller dt"), std::string::npos) << r.output;
+  EXPECT_FALSE(fs::exists(out));
+}
+
+}  // namespace
