@@ -47,7 +47,7 @@ file(GLOB_RECURSE IO_SOURCES CONFIGURE_DEPENDS src/io/*.cpp)
 add_library(physface_io STATIC ${IO_SOURCES})
 target_include_directories(physface_io PUBLIC include PRIVATE src)
 target_link_libraries(physface_io PUBLIC physface_core PRIVATE assimp::assimp PkgConfig::TOMLPP
-  nlohmann_json::nlohmann_json opencv_core opencv_imgcodecs)
+  nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
 target_compile_definitions(physface_io PRIVATE PHYSFACE_ASSET_DIR="${PHYSFACE_ASSET_DIR}")
 
 # render: off-screen OpenGL through OSMesa

@@ -1,6 +1,7 @@
 #include "physface/app/session.h"
 
 #include <chrono>
+#include <cmath>
 
 #include "physface/io/mesh_io.h"
 #include "physface/io/muscle_io.h"
@@ -48,9 +49,23 @@ Status load_world(const std::string& scene_name, const std::vector<std::string>&
 Status settle(const World& w, const ControlRequest& request, SettleResult* out) {
   if (Status s = resolve_controls(w.rig, w.facs, request, &out->controls); !s) return s;
   out->state = make_rest_state(w.model);
-  apply_controls(w.model, w.rig, out->controls, out->state);
   SimScratch scratch = make_scratch(w.model);
-  out->summary = run_to_equilibrium(w.model, w.scene.sim, w.scene.equilibrium, w.scene.watchdog, out->state, scratch);
+  // the controls ramp in over ramp_time (muscles take time to contract; an instant jump of the
+  // targets would overshoot), then the lattice settles under the full controls
+  const SimOptions& opt = w.scene.sim;
+  const Real ramp = w.scene.equilibrium.ramp_time;
+  const auto ramp_steps = static_cast<std::int64_t>(std::ceil(ramp / opt.dt));
+  for (std::int64_t k = 1; k <= ramp_steps; ++k) {
+    const Real f = static_cast<Real>(k) / static_cast<Real>(ramp_steps);
+    Controls partial = out->controls;
+    for (auto& c : partial.contraction) c *= f;
+    partial.jaw_deg *= f;
+    apply_controls(w.model, w.rig, partial, out->state);
+    step(w.model, opt, out->state, scratch);
+  }
+  apply_controls(w.model, w.rig, out->controls, out->state);
+  out->summary = run_to_equilibrium(w.model, opt, w.scene.equilibrium, w.scene.watchdog, out->state, scratch);
+  out->summary.steps += ramp_steps;
   return Status::success();
 }
 

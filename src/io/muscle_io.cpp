@@ -90,6 +90,13 @@ Status load_muscle_set(const std::string& path, const FaceModel& model, MuscleSe
           m.emergence = read_point(t, model, "emergence", true, true);
           m.emergence += t.vec3("emergence_offset", Vec3::Zero());
           m.zone_deg = t.real("zone_deg", 0.0, 0.0, 90.0);
+          if (t.has("max_displacement")) {
+            // authored as the attachment's travel at full contraction: strength = travel / |m_i|
+            if (t.has("strength")) t.fail_table("give either 'strength' or 'max_displacement', not both");
+            const Real travel = t.real("max_displacement", 1.0, 0.0, {}, true);
+            const Real length = (m.emergence - m.attachment).norm();
+            if (length > 0) m.strength = travel / length;
+          }
         }
         if (m.type == MuscleType::sheet) {
           m.attachment_end = read_point(t, model, "attachment_end", false, true);

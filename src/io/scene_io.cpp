@@ -163,6 +163,7 @@ Status load_scene(const std::string& name_or_path, const std::vector<std::string
       e.tol_force = t.real("tol_force", e.tol_force, 0.0, {}, true);
       e.max_time = t.real("max_time", e.max_time, 0.0, 1e7, true);
       e.check_every = t.integer("check_every", e.check_every, 1, 100000);
+      e.ramp_time = t.real("ramp_time", e.ramp_time, 0.0, 1e4);
       t.done();
     }
     {

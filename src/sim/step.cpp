@@ -295,12 +295,16 @@ WatchdogReport check_state(const FaceModel& model, const SimOptions& opt, const 
     r.worst_value = worst_speed;
     return r;
   }
-  // absurd strain
+  // absurd strain; very short springs (thinned columns) are judged against half the mean
+  // spring length, so a millimetre of motion does not count as a thousand percent
+  Real mean_rest = 0;
+  for (Index k = 0; k < model.n_springs; ++k) mean_rest += model.spring_rest[k];
+  mean_rest /= std::max<Index>(model.n_springs, 1);
   Real worst_strain = 0;
   Index worst_spring = -1;
   for (Index k = 0; k < model.n_springs; ++k) {
     const Real len = (s.x.col(model.spring_j[k]) - s.x.col(model.spring_i[k])).norm();
-    const Real strain = std::abs(len - model.spring_rest[k]) / model.spring_rest[k];
+    const Real strain = std::abs(len - model.spring_rest[k]) / std::max(model.spring_rest[k], 0.5 * mean_rest);
     if (strain > worst_strain) { worst_strain = strain; worst_spring = k; }
   }
   if (worst_strain > limits.max_strain) {

@@ -47,6 +47,7 @@ struct EquilibriumOptions {
   Real tol_force = 1e-4;     // largest residual (non-damping) force on a mobile node
   Real max_time = 200.0;     // give up after this much simulated time
   int check_every = 10;      // steps between convergence / watchdog checks
+  Real ramp_time = 0.5;      // controls ramp in linearly over this time before settling
 
   bool is_valid(std::string* why) const;
 };
