@@ -21,6 +21,7 @@ void SceneArgs::add(CLI::App* app) {
                   "euler | explicit-euler | symplectic-euler | rk2-midpoint | rk2-heun | rk4 | implicit-euler");
   app->add_option("--dt", dt, "time step (overrides the scene's sim.dt)");
   app->add_option("--set", set, "override a scene value: section.key=value (repeatable)");
+  app->add_flag("--verbose", verbose, "print the repairs made to the mesh and lattice");
 }
 
 std::vector<std::string> SceneArgs::overrides() const {
@@ -65,9 +66,12 @@ ControlRequest ControlArgs::request() const {
 
 void load_world_or_throw(const SceneArgs& args, World* world) {
   if (Status s = load_world(args.scene, args.overrides(), world); !s) throw UsageError{s.message};
+  world->verbose = args.verbose;
 }
 
 void print_warnings(const World& world) {
+  // only `info` and --verbose show them: expected repairs of the default face are not news
+  if (!world.verbose) return;
   for (const auto& w : world.warnings) std::cerr << "physface: warning: " << w << "\n";
 }
 
@@ -96,6 +100,7 @@ Runner add_info(CLI::App& app) {
   return [args, json] {
     World w;
     load_world_or_throw(*args, &w);
+    w.verbose = true;
     print_warnings(w);
     const FaceModel& m = w.model;
     int nodes[kNumNodeLayers] = {}, fixed[kNumNodeLayers] = {}, springs[kNumSpringLayers] = {};
@@ -241,14 +246,15 @@ Runner add_muscles(CLI::App& app) {
                 << " bone nodes\n";
     std::cout << "action units (" << w.facs.aus.size() << "):\n";
     for (const auto& au : w.facs.aus) {
-      std::cout << "  AU " << std::setw(3) << au.id << "  " << std::setw(26) << au.name;
+      std::cout << std::right << "  AU " << std::setw(3) << au.id << std::left << "  " << std::setw(26) << au.name;
       for (const auto& m : au.muscles) std::cout << " " << rig.names[m.muscle] << "*" << m.weight;
       if (au.jaw_deg != 0) std::cout << " jaw " << au.jaw_deg << " deg";
       std::cout << "\n";
     }
     if (!w.facs.unexpressed.empty()) {
       std::cout << "not expressed:\n";
-      for (const auto& [id, why] : w.facs.unexpressed) std::cout << "  AU " << std::setw(3) << id << "  " << why << "\n";
+      for (const auto& [id, why] : w.facs.unexpressed)
+        std::cout << std::right << "  AU " << std::setw(3) << id << "  " << why << "\n";
     }
     std::cout << "expressions (" << w.facs.expressions.size() << "):\n";
     for (const auto& e : w.facs.expressions) {

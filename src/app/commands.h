@@ -18,6 +18,7 @@ struct SceneArgs {
   std::string integrator;
   double dt = 0;
   std::vector<std::string> set;
+  bool verbose = false;
   void add(CLI::App* app);
   /// scene overrides from --integrator, --dt and --set
   std::vector<std::string> overrides() const;

@@ -6,6 +6,7 @@
 // is the price of one pass and still beats a two-pass gather on this size (measured in
 // docs/benchmarks.md). Terms a scene does not have (volume, drives, gravity) are skipped entirely.
 #include "physface/sim/forces.h"
+#include "sim/volume_internal.h"
 
 #include <algorithm>
 #include <cmath>
@@ -21,18 +22,6 @@ inline void add_at(Real* f, Index n, const Vec3& v) {
   f[3 * n + 2] += v.z();
 }
 
-// volume and its gradient for a tetrahedron (a, b, c, d): V = (b-a).((c-a)x(d-a))/6
-inline Real tet_volume_grad(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d, Vec3* g) {
-  const Vec3 ab = b - a, ac = c - a, ad = d - a;
-  g[1] = ac.cross(ad) / 6.0;
-  g[2] = ad.cross(ab) / 6.0;
-  g[3] = ab.cross(ac) / 6.0;
-  g[0] = -(g[1] + g[2] + g[3]);
-  return ab.dot(ac.cross(ad)) / 6.0;
-}
-
-// prism split into three tetrahedra: (a0 a1 a2 b0), (a1 a2 b0 b1), (a2 b0 b1 b2)
-constexpr int kPrismTets[3][4] = {{0, 1, 2, 3}, {1, 2, 3, 4}, {2, 3, 4, 5}};
 
 }  // namespace
 
@@ -122,32 +111,19 @@ void add_spring_forces_fast(const FaceModel& model, const Real* __restrict x, Re
 }
 
 Real element_volume(const VolumeElement& e, const Real* x) {
-  if (e.n_nodes == 4) return tet_volume(at(x, e.node[0]), at(x, e.node[1]), at(x, e.node[2]), at(x, e.node[3]));
-  Real v = 0;
-  for (const auto& t : kPrismTets)
-    v += tet_volume(at(x, e.node[t[0]]), at(x, e.node[t[1]]), at(x, e.node[t[2]]), at(x, e.node[t[3]]));
-  return v;
+  Vec3 p[6], g[6];
+  for (int a = 0; a < e.n_nodes; ++a) p[a] = at(x, e.node[a]);
+  return e.n_nodes == 4 ? volume::tet(p, g) : volume::prism(p, g);
 }
 
 void add_volume_forces(const FaceModel& model, const Real* x, Real* f) {
   for (const VolumeElement& e : model.volumes) {
     // E = k_v (V - V0)^2 / (2 |V0|)  =>  q_i = k_v (V - V0) / |V0| * dV/dx_i, applied as -q_i
-    if (e.n_nodes == 4) {
-      Vec3 g[4];
-      const Real v = tet_volume_grad(at(x, e.node[0]), at(x, e.node[1]), at(x, e.node[2]), at(x, e.node[3]), g);
-      const Real s = -e.stiffness * (v - e.rest_volume) / std::abs(e.rest_volume);
-      for (int a = 0; a < 4; ++a) add_at(f, e.node[a], s * g[a]);
-    } else {
-      Vec3 grad[6] = {Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero(), Vec3::Zero()};
-      Real v = 0;
-      for (const auto& t : kPrismTets) {
-        Vec3 g[4];
-        v += tet_volume_grad(at(x, e.node[t[0]]), at(x, e.node[t[1]]), at(x, e.node[t[2]]), at(x, e.node[t[3]]), g);
-        for (int a = 0; a < 4; ++a) grad[t[a]] += g[a];
-      }
-      const Real s = -e.stiffness * (v - e.rest_volume) / std::abs(e.rest_volume);
-      for (int a = 0; a < 6; ++a) add_at(f, e.node[a], s * grad[a]);
-    }
+    Vec3 p[6], g[6];
+    for (int a = 0; a < e.n_nodes; ++a) p[a] = at(x, e.node[a]);
+    const Real v = e.n_nodes == 4 ? volume::tet(p, g) : volume::prism(p, g);
+    const Real s = -e.stiffness * (v - e.rest_volume) / std::abs(e.rest_volume);
+    for (int a = 0; a < e.n_nodes; ++a) add_at(f, e.node[a], s * g[a]);
   }
 }
 

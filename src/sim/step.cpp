@@ -9,6 +9,7 @@
 
 #include "physface/sim/forces.h"
 #include "sim/implicit_internal.h"
+#include "sim/volume_internal.h"
 
 namespace physface {
 
@@ -129,24 +130,12 @@ void implicit_euler_step(const FaceModel& model, const SimOptions& opt, SimState
   // volume stiffness (Gauss-Newton)
   for (std::size_t v = 0; v < model.volumes.size(); ++v) {
     const auto& e = model.volumes[v];
-    Vec3 g[4];
-    Eigen::Matrix<Real, 3, 6> G = Eigen::Matrix<Real, 3, 6>::Zero();
-    {
-      auto P = [&](int a) { return Vec3(x[3 * e.node[a]], x[3 * e.node[a] + 1], x[3 * e.node[a] + 2]); };
-      static constexpr int tets4[1][4] = {{0, 1, 2, 3}};
-      static constexpr int tets6[3][4] = {{0, 1, 2, 3}, {1, 2, 3, 4}, {2, 3, 4, 5}};
-      const int nt = e.n_nodes == 4 ? 1 : 3;
-      for (int t = 0; t < nt; ++t) {
-        const int* q = e.n_nodes == 4 ? tets4[t] : tets6[t];
-        const Vec3 a = P(q[0]), b = P(q[1]), cc = P(q[2]), d = P(q[3]);
-        const Vec3 ab = b - a, ac = cc - a, ad = d - a;
-        g[1] = ac.cross(ad) / 6.0;
-        g[2] = ad.cross(ab) / 6.0;
-        g[3] = ab.cross(ac) / 6.0;
-        g[0] = -(g[1] + g[2] + g[3]);
-        for (int m = 0; m < 4; ++m) G.col(q[m]) += g[m];
-      }
-    }
+    Vec3 p[6], g[6];
+    for (int a = 0; a < e.n_nodes; ++a) p[a] = Vec3(x[3 * e.node[a]], x[3 * e.node[a] + 1], x[3 * e.node[a] + 2]);
+    if (e.n_nodes == 4) volume::tet(p, g);
+    else volume::prism(p, g);
+    Eigen::Matrix<Real, 3, 6> G;
+    for (int a = 0; a < e.n_nodes; ++a) G.col(a) = g[a];
     const Real w = e.stiffness / std::abs(e.rest_volume);
     for (int a = 0; a < e.n_nodes; ++a)
       for (int b = 0; b < e.n_nodes; ++b) {

@@ -129,3 +129,45 @@ TEST(Watchdog, DivergenceIsReportedAndNothingIsWritten) {
 }
 
 }  // namespace
+
+namespace {
+
+class ExpressionGolden : public ::testing::TestWithParam<std::string> {};
+
+// the six expressions at emphasis 1.0 on the default face, same 1e-6 cm tolerance
+TEST_P(ExpressionGolden, EquilibriumMatches) {
+  const std::string out = tmp("face_" + GetParam() + ".obj");
+  const CliRun r = run("equilibrium --scene face --expression " + GetParam() + " -o " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  const CliRun c = run("compare " + out + " " + golden("face_" + GetParam() + ".obj") + " --tol 1e-6");
+  EXPECT_EQ(c.code, 0) << c.output;
+}
+
+INSTANTIATE_TEST_SUITE_P(Face, ExpressionGolden,
+                         ::testing::Values("anger", "disgust", "fear", "happiness", "sadness", "surprise"));
+
+TEST(BadControls, ExitTwoWithTheValidNames) {
+  const std::string out = tmp("bad_controls.obj");
+  expect_clean_failure("equilibrium --muscle nose_pincher=0.5", "zygomatic_major_left", out);
+  expect_clean_failure("equilibrium --muscle zygomatic_major_left=1.5", "out of range", out);
+  expect_clean_failure("equilibrium --expression boredom", "happiness", out);
+  expect_clean_failure("equilibrium --au 99", "valid", out);
+  expect_clean_failure("equilibrium --jaw 80", "out of range", out);
+  expect_clean_failure("equilibrium --expression happiness:7", "out of range", out);
+}
+
+TEST(Muscles, ListsMusclesActionUnitsAndExpressions) {
+  const CliRun r = run("muscles");
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* s : {"zygomatic_major_left", "orbicularis_oris", "sphincter", "sheet", "AU  12", "happiness", "not expressed"})
+    EXPECT_NE(r.output.find(s), std::string::npos) << s;
+}
+
+TEST(Fig4, PatchWithOneLinearMuscleDeforms) {
+  const std::string out = tmp("fig4.obj");
+  ASSERT_EQ(run("equilibrium --scene patch --muscle patch_muscle=1.0 -o " + out).code, 0);
+  const CliRun c = run("compare " + out + " " + golden("lattice.obj"));
+  EXPECT_EQ(c.code, 2);  // different meshes entirely: sanity of the fixture
+}
+
+}  // namespace

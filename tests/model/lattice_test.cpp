@@ -70,8 +70,15 @@ TEST(FaceLattice, HasThreeLayersNearThePapersSizeAndKeepsLandmarkIds) {
   EXPECT_EQ(front, 4);
   EXPECT_NEAR(m.surface.vertices(0, 61), -m.surface.vertices(0, 291), 1e-6);
   EXPECT_LT(m.surface.vertices(0, 61), -2.0);
-  // every element is right side out at rest
-  for (const auto& e : m.volumes) EXPECT_LT(e.rest_volume, 0.0);
+  // every element is right side out at rest: one sign per element type (tetrahedra list the
+  // outward-facing skin triangle first, prisms are measured with outward faces)
+  for (const auto& e : m.volumes) {
+    if (e.n_nodes == 4) {
+      EXPECT_LT(e.rest_volume, 0.0);
+    } else {
+      EXPECT_GT(e.rest_volume, 0.0);
+    }
+  }
   // bone nodes lie under the skin, fixed
   for (Index v = 0; v < m.n_surface; ++v) {
     const Index b = m.vertex_bone[v];

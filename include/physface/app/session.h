@@ -19,6 +19,7 @@ struct World {
   FacsTable facs;
   std::vector<std::string> warnings;
   double build_seconds = 0;
+  bool verbose = false;  // print repair warnings (info, --verbose)
 };
 
 /// Loads the scene, reads its mesh, builds the lattice, attaches muscles and FACS.

@@ -1,0 +1,280 @@
+// Muscles, jaw and FACS on the default face: directions of motion (shared docs/facs.md §3B),
+// symmetry, linearity, order independence, and bad input.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "physface/app/session.h"
+#include "physface/io/muscle_io.h"
+
+namespace physface {
+namespace {
+
+const World& face() {
+  static World* w = [] {
+    auto* world = new World;
+    const Status s = load_world("face", {}, world);
+    EXPECT_TRUE(s.ok) << s.message;
+    return world;
+  }();
+  return *w;
+}
+
+// landmark ids (MediaPipe numbering, subject's left = +x)
+constexpr Index kCornerR = 61, kCornerL = 291, kInnerBrowR = 55, kInnerBrowL = 285, kOuterBrowR = 70, kOuterBrowL = 300;
+constexpr Index kBrowMedialR = 107, kBrowMedialL = 336;  // medial ends of the upper brow contours
+constexpr Index kUpperLip = 0, kLowerLipInner = 14, kUpperLipInner = 13, kChin = 152, kNoseWingR = 129, kNoseWingL = 358;
+
+struct Displacement {
+  Matrix3X d;  // surface displacement from rest
+  Vec3 operator[](Index v) const { return d.col(v); }
+};
+
+Displacement settle_with(const ControlRequest& r) {
+  SettleResult res;
+  const Status s = settle(face(), r, &res);
+  EXPECT_TRUE(s.ok) << s.message;
+  EXPECT_TRUE(res.summary.usable()) << res.summary.message;
+  EXPECT_LT(first_inverted_element(face().model, res.state), 0);
+  return {surface_positions(face().model, res.state) - face().model.surface.vertices};
+}
+
+ControlRequest au(int id, Real intensity = 1.0) {
+  ControlRequest r;
+  r.aus.push_back({id, intensity});
+  return r;
+}
+ControlRequest expression(const std::string& name, Real emphasis = 1.0) {
+  ControlRequest r;
+  r.expressions.push_back({name, emphasis});
+  return r;
+}
+ControlRequest muscle(const std::string& name, Real c) {
+  ControlRequest r;
+  r.muscles.push_back({name, c});
+  return r;
+}
+
+Real distance_x(const Displacement& d, Index a, Index b) {
+  const auto& rest = face().model.surface.vertices;
+  return std::abs((rest(0, a) + d[a].x()) - (rest(0, b) + d[b].x())) - std::abs(rest(0, a) - rest(0, b));
+}
+
+TEST(MuscleDirections, ZygomaticMajorRaisesTheCornersAndMovesThemApart) {
+  const auto d = settle_with(au(12));
+  EXPECT_GT(d[kCornerR].y(), 0.1);
+  EXPECT_GT(d[kCornerL].y(), 0.1);
+  EXPECT_GT(distance_x(d, kCornerR, kCornerL), 0.05);
+}
+
+TEST(MuscleDirections, AngularDepressorLowersTheCorners) {
+  const auto d = settle_with(au(15));
+  EXPECT_LT(d[kCornerR].y(), -0.05);
+  EXPECT_LT(d[kCornerL].y(), -0.05);
+}
+
+TEST(MuscleDirections, FrontalisInnerRaisesTheInnerBrowMoreThanTheOuter) {
+  const auto d = settle_with(au(1));
+  EXPECT_GT(d[kInnerBrowR].y(), 0.1);
+  EXPECT_GT(d[kInnerBrowL].y(), 0.1);
+  EXPECT_GT(d[kInnerBrowL].y(), d[kOuterBrowL].y());
+}
+
+TEST(MuscleDirections, FrontalisOuterRaisesTheOuterBrowMoreThanTheInner) {
+  const auto d = settle_with(au(2));
+  EXPECT_GT(d[kOuterBrowL].y(), 0.05);
+  EXPECT_GT(d[kOuterBrowL].y(), d[kInnerBrowL].y());
+  EXPECT_GT(d[kOuterBrowR].y(), d[kInnerBrowR].y());
+}
+
+TEST(MuscleDirections, CorrugatorLowersTheBrowsAndDrawsThemTogether) {
+  const auto d = settle_with(au(4));
+  EXPECT_LT(d[kInnerBrowR].y(), -0.05);
+  EXPECT_LT(d[kInnerBrowL].y(), -0.05);
+  // drawn together at the brows' medial ends; the skin below them bulges (the paper's "bulging of
+  // the inner portion of the brow at the root of the nose")
+  EXPECT_LT(distance_x(d, kBrowMedialR, kBrowMedialL), -0.1);
+  EXPECT_GT(d[kInnerBrowL].z(), 0.0);
+}
+
+TEST(MuscleDirections, LevatorsRaiseTheUpperLipAndTheNoseWing) {
+  const auto d10 = settle_with(au(10));
+  EXPECT_GT(d10[kUpperLip].y(), 0.0);
+  const auto d9 = settle_with(au(9));
+  EXPECT_GT(d9[kNoseWingR].y(), 0.05);
+  EXPECT_GT(d9[kNoseWingL].y(), 0.05);
+}
+
+TEST(MuscleDirections, RisoriusPullsTheCornersLaterally) {
+  const auto d = settle_with(au(20));
+  EXPECT_GT(distance_x(d, kCornerR, kCornerL), 0.1);
+}
+
+TEST(MuscleDirections, DepressorLabiiLowersAndMentalisRaisesTheLowerLip) {
+  EXPECT_LT(settle_with(au(16))[kLowerLipInner].y(), -0.05);
+  EXPECT_GT(settle_with(au(17))[17].y(), 0.02);
+}
+
+TEST(MuscleDirections, OrbicularisOrisNarrowsTheMouth) {
+  const auto d = settle_with(au(24));
+  EXPECT_LT(distance_x(d, kCornerR, kCornerL), -0.05);
+}
+
+TEST(Jaw, RotationOpensTheLipsAndLowersTheChin) {
+  ControlRequest r;
+  r.jaw_deg = 12;
+  const auto d = settle_with(r);
+  EXPECT_LT(d[kChin].y(), -0.5);
+  const Real gap = d[kUpperLipInner].y() - d[kLowerLipInner].y();
+  EXPECT_GT(gap, 0.5);
+}
+
+TEST(Expressions, EachProducesItsPrototypesMotions) {
+  const auto happy = settle_with(expression("happiness"));
+  EXPECT_GT(happy[kCornerR].y(), 0.1);
+  EXPECT_GT(distance_x(happy, kCornerR, kCornerL), 0.0);
+  const auto sad = settle_with(expression("sadness"));
+  EXPECT_GT(sad[kInnerBrowL].y(), 0.1);
+  EXPECT_LT(sad[kCornerL].y(), -0.05);
+  const auto surprise = settle_with(expression("surprise"));
+  for (Index v : {kInnerBrowR, kInnerBrowL, kOuterBrowR, kOuterBrowL}) EXPECT_GT(surprise[v].y(), 0.0) << v;
+  EXPECT_GT(surprise[kUpperLipInner].y() - surprise[kLowerLipInner].y(), 0.3);
+  const auto fear = settle_with(expression("fear"));
+  EXPECT_GT(fear[kInnerBrowL].y(), 0.1);
+  EXPECT_GT(fear[kUpperLipInner].y() - fear[kLowerLipInner].y(), 0.1);
+  const auto anger = settle_with(expression("anger"));
+  EXPECT_LT(anger[kInnerBrowL].y(), -0.05);
+  EXPECT_LT(distance_x(anger, kBrowMedialR, kBrowMedialL), -0.05);
+  const auto disgust = settle_with(expression("disgust"));
+  EXPECT_GT(disgust[kNoseWingL].y(), 0.05);
+  EXPECT_LT(disgust[kCornerL].y(), 0.0);
+}
+
+// mirror partner of every surface vertex (x -> -x)
+std::vector<Index> mirror_map() {
+  const auto& v = face().model.surface.vertices;
+  std::vector<Index> m(v.cols(), -1);
+  for (Index i = 0; i < v.cols(); ++i) {
+    Vec3 p = v.col(i);
+    p.x() = -p.x();
+    Real best = 1e9;
+    for (Index j = 0; j < v.cols(); ++j) {
+      const Real d = (v.col(j) - p).norm();
+      if (d < best) { best = d; m[i] = j; }
+    }
+  }
+  return m;
+}
+
+TEST(Symmetry, SymmetricExpressionsGiveMirrorSymmetricEquilibria) {
+  const auto mirror = mirror_map();
+  for (const char* e : {"happiness", "surprise", "anger"}) {
+    const auto d = settle_with(expression(e));
+    Real worst = 0;
+    for (Index i = 0; i < d.d.cols(); ++i) {
+      Vec3 m = d[mirror[i]];
+      m.x() = -m.x();
+      worst = std::max(worst, (d[i] - m).norm());
+    }
+    // tolerance: 1e-3 cm, the size of the equilibrium tolerance's effect
+    EXPECT_LT(worst, 1e-3) << e;
+  }
+}
+
+TEST(Symmetry, AnAsymmetricContractionMovesOneSide) {
+  const auto d = settle_with(muscle("zygomatic_major_left", 0.8));
+  EXPECT_GT(d[kCornerL].y(), 0.1);
+  EXPECT_LT(std::abs(d[kCornerR].y()), 0.3 * d[kCornerL].y());
+}
+
+TEST(Linearity, ZeroContractionLeavesTheRestMeshAndMotionGrowsWithContraction) {
+  EXPECT_LT(settle_with(muscle("zygomatic_major_left", 0.0)).d.cwiseAbs().maxCoeff(), 1e-12);
+  Real last = 0;
+  for (Real c : {0.1, 0.2, 0.4, 0.7, 1.0}) {
+    const Real m = settle_with(muscle("zygomatic_major_left", c))[kCornerL].norm();
+    EXPECT_GT(m, last) << c;
+    last = m;
+  }
+}
+
+TEST(OrderIndependence, ShufflingTheMuscleSetGivesTheSameEquilibrium) {
+  const World& w = face();
+  MuscleSetSpec spec;
+  ASSERT_TRUE(load_muscle_set(w.scene.muscles_path, w.model, &spec).ok);
+  std::mt19937 rng(7);
+  std::shuffle(spec.muscles.begin(), spec.muscles.end(), rng);
+  World shuffled;
+  ASSERT_TRUE(load_world("face", {}, &shuffled).ok);
+  ASSERT_TRUE(attach_muscles(spec, shuffled.model, shuffled.rig).ok);
+  ASSERT_TRUE(load_facs_table(w.scene.facs_path, shuffled.rig, &shuffled.facs).ok);
+  SettleResult a, b;
+  ASSERT_TRUE(settle(w, expression("happiness"), &a).ok);
+  ASSERT_TRUE(settle(shuffled, expression("happiness"), &b).ok);
+  EXPECT_LT((a.state.x - b.state.x).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(Controls, UnknownNamesAndOutOfRangeValuesAreErrorsListingTheValidOnes) {
+  Controls c;
+  const World& w = face();
+  Status s = resolve_controls(w.rig, w.facs, muscle("zygomatic_major_middle", 0.5), &c);
+  EXPECT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("zygomatic_major_left"), std::string::npos) << s.message;
+  s = resolve_controls(w.rig, w.facs, expression("boredom"), &c);
+  EXPECT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("happiness"), std::string::npos) << s.message;
+  s = resolve_controls(w.rig, w.facs, au(5), &c);
+  EXPECT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("no actuator"), std::string::npos) << s.message;
+  EXPECT_FALSE(resolve_controls(w.rig, w.facs, muscle("zygomatic_major_left", 1.5), &c).ok);
+  ControlRequest jaw;
+  jaw.jaw_deg = 90;
+  EXPECT_FALSE(resolve_controls(w.rig, w.facs, jaw, &c).ok);
+  ControlRequest::Muscle m;
+  EXPECT_FALSE(parse_muscle_arg("zygomatic_major_left=-0.1", &m).ok);
+  ControlRequest::Expr e;
+  EXPECT_FALSE(parse_expression_arg("happiness:3", &e).ok);
+  EXPECT_TRUE(parse_expression_arg("happiness:1.5", &e).ok);
+}
+
+std::string write_tmp(const std::string& name, const std::string& text) {
+  const auto dir = std::filesystem::temp_directory_path() / "physface_muscle_test";
+  std::filesystem::create_directories(dir);
+  const std::string p = (dir / name).string();
+  std::ofstream(p) << text;
+  return p;
+}
+
+TEST(MuscleFiles, MalformedSetsNameTheMuscleFileAndLine) {
+  const FaceModel& m = face().model;
+  MuscleSetSpec spec;
+  FaceModel copy = m;
+  MuscleRig rig;
+  // zero length
+  ASSERT_TRUE(load_muscle_set(write_tmp("zero.toml", "[[muscle]]\nname = \"bad\"\nattachment_vertex = 4\nemergence_vertex = 4\n"
+                                                     "emergence_offset = [0.0, 0.0, 0.0]\n"), m, &spec).ok);
+  spec.muscles[0].emergence = spec.muscles[0].attachment;
+  Status s = attach_muscles(spec, copy, rig);
+  EXPECT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("'bad'"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("zero length"), std::string::npos) << s.message;
+  // a zone touching nothing
+  ASSERT_TRUE(load_muscle_set(write_tmp("far.toml", "[[muscle]]\nname = \"far\"\nattachment = [100.0, 0.0, 0.0]\n"
+                                                    "emergence = [90.0, 0.0, 0.0]\nradius = 1.0\n"), m, &spec).ok);
+  s = attach_muscles(spec, copy, rig);
+  EXPECT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("touches no node"), std::string::npos) << s.message;
+  EXPECT_NE(s.message.find("far.toml:1"), std::string::npos) << s.message;
+  // unknown landmark and unknown key
+  s = load_muscle_set(write_tmp("lm.toml", "[[muscle]]\nname = \"x\"\nattachment_vertex = 9999\nemergence = [0.0, 0.0, 0.0]\n"), m, &spec);
+  EXPECT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("lm.toml:3"), std::string::npos) << s.message;
+  s = load_muscle_set(write_tmp("key.toml", "[[muscle]]\nname = \"x\"\nattachment_vertex = 4\nemergence = [0.0, 0.0, 0.0]\nradus = 2.0\n"), m, &spec);
+  EXPECT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("radus: unknown key"), std::string::npos) << s.message;
+}
+
+}  // namespace
+}  // namespace physface
