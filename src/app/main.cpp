@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   reg(add_equilibrium);
   reg(add_compare);
   reg(add_muscles);
+  reg(add_animate);
   reg(add_render);
   reg(add_batch);
   reg(add_bench);

@@ -201,22 +201,24 @@ void apply_controls(const FaceModel& model, const MuscleRig& rig, const Controls
   auto rotation = [&](Real weight) {
     return Eigen::AngleAxis<Real>(weight * jaw * M_PI / 180.0, model.jaw_axis).toRotationMatrix();
   };
-  // targets start at rest (rotated with the jaw where the node sits on the mandible)
-  Matrix3X disp = Matrix3X::Zero(3, static_cast<Index>(model.drives.size()));
+  // eq. 6: the summed displacements, accumulated in place (called every step by animations)
+  s.drive_target.setZero();
   for (Index i = 0; i < rig.n_muscles(); ++i) {
     const Real ci = i < static_cast<Index>(c.contraction.size()) ? c.contraction[i] : 0.0;
     if (ci == 0) continue;
-    for (Index k = rig.adr[i]; k < rig.adr[i] + rig.num[i]; ++k) disp.col(rig.drive_id[k]) += ci * rig.unit_disp.col(k);
+    for (Index k = rig.adr[i]; k < rig.adr[i] + rig.num[i]; ++k) s.drive_target.col(rig.drive_id[k]) += ci * rig.unit_disp.col(k);
   }
+  // targets start at rest, rotated with the jaw where the node sits on the mandible
   for (std::size_t d = 0; d < model.drives.size(); ++d) {
     const DriveNode& dn = model.drives[d];
     const Vec3 rest = model.node_rest.col(dn.node);
     const Index col = static_cast<Index>(d);
-    if (dn.jaw_weight > 0) {
+    const Vec3 disp = s.drive_target.col(col);
+    if (dn.jaw_weight > 0 && jaw != 0) {
       const Eigen::Matrix3d R = rotation(dn.jaw_weight);
-      s.drive_target.col(col) = model.jaw_pivot + R * (rest - model.jaw_pivot) + R * disp.col(col);
+      s.drive_target.col(col) = model.jaw_pivot + R * (rest - model.jaw_pivot) + R * disp;
     } else {
-      s.drive_target.col(col) = rest + disp.col(col);
+      s.drive_target.col(col) = rest + disp;
     }
   }
   // prescribed mandible bone
