@@ -1,0 +1,171 @@
+// Stills, batches, animations and the demo from the command line.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "physface/io/image_io.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using physface::Image;
+
+struct Out {
+  int code = -1;
+  std::string text;
+};
+
+Out sh(const std::string& args) {
+  Out r;
+  FILE* p = popen((std::string(PHYSFACE_BINARY) + " " + args + " 2>&1").c_str(), "r");
+  std::array<char, 4096> buf{};
+  while (fgets(buf.data(), buf.size(), p)) r.text += buf.data();
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string dir(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / "physface_render_cli_test" / name;
+  fs::remove_all(d);
+  fs::create_directories(d);
+  return d.string();
+}
+
+Image load(const std::string& path) {
+  Image im;
+  EXPECT_TRUE(physface::read_png(path, &im).ok) << path;
+  return im;
+}
+
+std::string bytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// golden stills: PSNR >= 35 dB against tests/golden (llvmpipe is deterministic on one machine;
+// the margin absorbs Mesa/LLVM version differences in rasterisation)
+constexpr double kGoldenPsnr = 35.0;
+
+TEST(RenderCli, GoldenStillsMatchByPsnr) {
+  const std::string d = dir("golden");
+  struct Case { std::string args, golden; };
+  for (const Case& c : {Case{"--view frontal", "still_relaxed_frontal.png"},
+                        Case{"--expression happiness --view oblique", "still_happiness_oblique.png"}}) {
+    const std::string out = d + "/" + c.golden;
+    const Out r = sh("render " + c.args + " --size 256x256 -o " + out);
+    ASSERT_EQ(r.code, 0) << r.text;
+    const double p = physface::psnr(load(out), load(std::string(PHYSFACE_GOLDEN_DIR) + "/" + c.golden));
+    EXPECT_GE(p, kGoldenPsnr) << c.golden;
+  }
+}
+
+TEST(RenderCli, TheSameStillTwiceIsIdentical) {
+  const std::string d = dir("twice");
+  ASSERT_EQ(sh("render --expression anger --size 200x160 -o " + d + "/a.png").code, 0);
+  ASSERT_EQ(sh("render --expression anger --size 200x160 -o " + d + "/b.png").code, 0);
+  EXPECT_EQ(bytes(d + "/a.png"), bytes(d + "/b.png"));
+  const Image a = load(d + "/a.png");
+  EXPECT_EQ(a.width, 200);
+  EXPECT_EQ(a.height, 160);
+}
+
+TEST(RenderCli, FrontalSymmetricExpressionIsMirrorSymmetric) {
+  const std::string d = dir("mirror");
+  ASSERT_EQ(sh("render --expression surprise --size 256x256 -o " + d + "/s.png").code, 0);
+  const Image im = load(d + "/s.png");
+  double diff = 0;
+  for (int y = 0; y < im.height; ++y)
+    for (int x = 0; x < im.width; ++x)
+      for (int c = 0; c < 3; ++c)
+        diff += std::abs(im.rgb[3 * (y * im.width + x) + c] - im.rgb[3 * (y * im.width + (im.width - 1 - x)) + c]);
+  // mean absolute difference per channel below one grey level
+  EXPECT_LT(diff / (3.0 * im.width * im.height), 1.0);
+}
+
+TEST(RenderCli, ShardsTogetherGiveExactlyTheUnshardedBatch) {
+  const std::string whole = dir("whole"), parts = dir("parts");
+  const std::string batch = std::string(PHYSFACE_TEST_DATA) + "/batch/four.toml";
+  ASSERT_EQ(sh("batch " + batch + " --size 128x128 -o " + whole).code, 0);
+  ASSERT_EQ(sh("batch " + batch + " --size 128x128 --shard 1/2 -o " + parts).code, 0);
+  ASSERT_EQ(sh("batch " + batch + " --size 128x128 --shard 2/2 --jobs 2 -o " + parts).code, 0);
+  int n = 0;
+  for (const auto& e : fs::directory_iterator(whole)) {
+    ++n;
+    const std::string other = parts + "/" + e.path().filename().string();
+    ASSERT_TRUE(fs::exists(other)) << other;
+    EXPECT_EQ(bytes(e.path().string()), bytes(other)) << e.path();
+  }
+  EXPECT_EQ(n, 4);
+  EXPECT_EQ(std::distance(fs::directory_iterator(parts), fs::directory_iterator{}), 4);
+}
+
+TEST(RenderCli, BadInputGetsOneLineExitTwoAndNoPng) {
+  const std::string d = dir("bad");
+  std::ofstream(d + "/broken.toml") << "[[still]]\nname = \"a\"\nexpression = 3\n";
+  std::ofstream(d + "/unknown.toml") << "[[still]]\nname = \"a\"\nsmile = true\n";
+  struct Case { std::string args, mention; };
+  for (const Case& c : {Case{"render -o /nonexistent_dir/x.png", "/nonexistent_dir"},
+                        Case{"render --size 0x0 -o " + d + "/x.png", "--size"},
+                        Case{"render --size 100000x10 -o " + d + "/x.png", "--size"},
+                        Case{"render --view sideways -o " + d + "/x.png", "sideways"},
+                        Case{"render --debug xray -o " + d + "/x.png", "xray"},
+                        Case{"batch " + d + "/broken.toml -o " + d, "broken.toml:3"},
+                        Case{"batch " + d + "/unknown.toml -o " + d, "smile"},
+                        Case{"batch " + d + "/missing.toml -o " + d, "missing.toml"},
+                        Case{"batch " + d + "/broken.toml -o /nonexistent_dir", "/nonexistent_dir"}}) {
+    const Out r = sh(c.args);
+    EXPECT_EQ(r.code, 2) << c.args << "\n" << r.text;
+    EXPECT_NE(r.text.find(c.mention), std::string::npos) << c.args << "\n" << r.text;
+    EXPECT_EQ(std::count(r.text.begin(), r.text.end(), '\n'), 1) << r.text;
+  }
+  for (const auto& e : fs::directory_iterator(d)) EXPECT_NE(e.path().extension(), ".png") << e.path();
+}
+
+TEST(RenderCli, DebugViewsDraw) {
+  const std::string d = dir("debug");
+  for (const char* v : {"wireframe", "layers", "muscles", "strain"}) {
+    const Out r = sh(std::string("render --au 12 --size 128x128 --debug ") + v + " -o " + d + "/" + v + ".png");
+    EXPECT_EQ(r.code, 0) << v << r.text;
+  }
+  // each debug view differs from the others
+  EXPECT_NE(bytes(d + "/wireframe.png"), bytes(d + "/layers.png"));
+  EXPECT_NE(bytes(d + "/muscles.png"), bytes(d + "/strain.png"));
+}
+
+TEST(AnimateCli, WritesAFrameEveryNStepsAndMeshesWithoutGl) {
+  const std::string d = dir("anim");
+  std::ofstream(d + "/s.toml") << "[script]\nduration = 0.4\nframe_every = 5\n[[event]]\nau = 12\nstart = 0.0\napex = 0.2\n";
+  const Out r = sh("animate --script " + d + "/s.toml --size 96x96 --meshes -o " + d + "/out");
+  ASSERT_EQ(r.code, 0) << r.text;
+  EXPECT_TRUE(fs::exists(d + "/out/frame_000004.png"));  // 20 steps / 5 + the first frame
+  EXPECT_TRUE(fs::exists(d + "/out/frame_000004.obj"));
+  EXPECT_FALSE(fs::exists(d + "/out/frame_000005.png"));
+  const Out m = sh("animate --script " + d + "/s.toml --no-render -o " + d + "/meshes");
+  ASSERT_EQ(m.code, 0) << m.text;
+  EXPECT_TRUE(fs::exists(d + "/meshes/frame_000004.obj"));
+  EXPECT_FALSE(fs::exists(d + "/meshes/frame_000000.png"));
+  std::ofstream(d + "/bad.toml") << "[script]\nduration = 1.0\n[[event]]\nmuscle = \"no_such\"\n";
+  const Out b = sh("animate --script " + d + "/bad.toml -o " + d + "/x");
+  EXPECT_EQ(b.code, 2);
+  EXPECT_NE(b.text.find("bad.toml:3"), std::string::npos) << b.text;
+}
+
+TEST(DemoCli, WritesTheNineStillsAndTheContactSheet) {
+  const std::string d = dir("demo");
+  const Out r = sh("demo --size 160x160 -o " + d);
+  ASSERT_EQ(r.code, 0) << r.text;
+  for (const char* f : {"relaxed_oblique", "relaxed_frontal", "jaw_rotated", "happiness", "sadness", "surprise", "anger",
+                        "fear", "disgust", "contact_sheet"})
+    EXPECT_TRUE(fs::exists(d + "/" + f + ".png")) << f;
+  EXPECT_NE(r.text.find("demo finished in"), std::string::npos);
+}
+
+}  // namespace
