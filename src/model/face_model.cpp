@@ -69,6 +69,7 @@ void finish_nodes(FaceModel& m) {
   m.mobile_nodes.clear();
   for (Index n = 0; n < m.n_nodes; ++n)
     if (m.node_inv_mass[n] > 0) m.mobile_nodes.push_back(n);
+  build_force_layout(m);
 }
 
 void add_volume(FaceModel& m, std::initializer_list<Index> nodes, SpringLayer layer, Real stiffness) {

@@ -4,6 +4,8 @@
 // Arrays are flat and named object_field; spring data is structure-of-arrays so the force loop
 // streams through memory (see src/sim/forces.cpp).
 #include <array>
+#include <cstddef>
+#include <new>
 #include <string>
 #include <vector>
 
@@ -44,6 +46,51 @@ struct DriveNode {
   Index node = -1;
   Real stiffness = 0;
   Real jaw_weight = 0;  // fraction of the jaw angle its target follows (0: skull, 1: mandible)
+};
+
+// ---- precomputed force layout (built once by build_force_layout, immutable afterwards) ----
+// The force kernels in src/sim/forces.cpp do not read the arrays above in model order: they read
+// this copy, reordered and padded for SIMD. It is derived data only (nothing public is renumbered)
+// and is used only while its counts still match the model, so hand-built models (tests) simply fall
+// back to the plain loops.
+
+/// std::allocator with 64-byte (cache line / zmm) alignment, for the SIMD layout and work buffers.
+template <class T>
+struct AlignedAllocator {
+  using value_type = T;
+  static constexpr std::align_val_t kAlign{64};
+  AlignedAllocator() = default;
+  template <class U>
+  AlignedAllocator(const AlignedAllocator<U>&) noexcept {}
+  T* allocate(std::size_t n) { return static_cast<T*>(::operator new(n * sizeof(T), kAlign)); }
+  void deallocate(T* p, std::size_t) noexcept { ::operator delete(p, kAlign); }
+  template <class U>
+  bool operator==(const AlignedAllocator<U>&) const noexcept { return true; }
+};
+template <class T>
+using AlignedVector = std::vector<T, AlignedAllocator<T>>;
+
+struct FaceModel;
+
+/// Spring and volume data in kernel order. Node references are offsets 4*node into AoS4 buffers
+/// (x, y, z, pad per node) of n_nodes + 1 entries; the extra "sink" node absorbs padding slots.
+/// Every array is padded to a multiple of kBlock with inert slots (zero stiffness, sink
+/// node), so the SIMD loops have no remainder.
+struct ForceLayout {
+  static constexpr Index kBlock = 8;
+  Index n_nodes = -1, n_springs = -1, n_volumes = -1;  // model counts this layout was built for
+  // springs, ordered so that no node repeats within a short window (independent scatter updates)
+  Index spring_slots = 0;
+  AlignedVector<std::uint32_t> spring_oi, spring_oj;
+  AlignedVector<Real> spring_rest, spring_alpha, spring_beta, spring_knee;
+  // volume elements by kind; node slot a of element e at [a * slots + e]
+  Index tet_slots = 0, prism_slots = 0;
+  AlignedVector<std::uint32_t> tet_o, prism_o;
+  AlignedVector<Real> tet_scale, tet_rest6;      // -k / (36 |V0|), 6 V0 (forces from 6V and grad 6V)
+  AlignedVector<Real> prism_scale, prism_rest6;
+
+  /// True if the layout describes `model` (same node, spring and volume counts).
+  bool matches(const FaceModel& model) const;
 };
 
 struct FaceModel {
@@ -92,11 +139,18 @@ struct FaceModel {
   std::vector<Real> jaw_node_weight;   // per jaw node: fraction of the jaw angle (tapers at the region edge)
   std::vector<std::uint8_t> surface_on_jaw;  // (n_surface) 1 if the vertex belongs to the jaw region
 
+  // ---- force kernel layout (derived from the above by build_force_layout; see ForceLayout) ----
+  ForceLayout force_layout;
+
   bool has_volume() const { return !volumes.empty(); }
   bool has_drives() const { return !drives.empty(); }
   /// Largest extent of the rest lattice, for relative tolerances and watchdog limits.
   Real size() const;
 };
+
+/// Builds model.force_layout from the springs and volume elements (defined in src/sim/forces.cpp).
+/// Called once when a model is finished; call it again after editing a model by hand.
+void build_force_layout(FaceModel& model);
 
 /// Per-layer spring parameters (T&W90 eq. 1-3).
 struct LayerParams {

@@ -12,22 +12,30 @@ inline Real biphasic_tension(Real e, Real alpha, Real beta, Real knee, SpringLaw
   return law == SpringLaw::paper ? beta * e : alpha * knee + beta * (e - knee);
 }
 
-/// Per-spring work buffers of the fast spring pass (sized once by make_force_buffers).
+/// Work buffers of the fast force paths (sized once by make_force_buffers; no step allocates).
+/// Positions and forces are held as AoS4 (x, y, z, 0 per node, 32-byte aligned) plus one sink node,
+/// the layout the SIMD kernels in forces.cpp gather from and scatter into (see ForceLayout).
 struct ForceBuffers {
-  std::vector<Real> fx, fy, fz;  // (n_springs) force of each spring on its first node
+  AlignedVector<Real> x4;  // 4 * (n_nodes + 1) positions copied from x
+  AlignedVector<Real> f4;  // 4 * (n_nodes + 1) force accumulator
 };
 ForceBuffers make_force_buffers(const FaceModel& model);
 
 /// g_i of eq. 2: sums every spring's force into f (restoring, so f = -g). One plain pass.
 void add_spring_forces(const FaceModel& model, const Real* x, Real* f);
 
-/// The same sum in two passes: every spring's force vector first (a loop without scatter that the
-/// compiler vectorises, compiled for AVX2 with a portable fallback chosen at run time), then
-/// the scatter into the nodes. Identical results to add_spring_forces up to rounding.
+/// The same sum with the SIMD kernels (AVX-512 or AVX2, chosen once at run time, with a portable
+/// scalar fallback) over model.force_layout. Identical results to add_spring_forces up to rounding
+/// (a different summation order); deterministic. Falls back to the plain pass without a layout.
 void add_spring_forces_fast(const FaceModel& model, const Real* x, Real* f, ForceBuffers& buffers);
 
 /// -q_i: volume-restoration forces from E = k_v (V - V0)^2 / (2 |V0|) per element (§3.3).
+/// The plain reference loop.
 void add_volume_forces(const FaceModel& model, const Real* x, Real* f);
+
+/// The same forces with the SIMD kernels over model.force_layout (closed-form prism gradient);
+/// identical up to rounding, deterministic. Falls back to add_volume_forces without a layout.
+void add_volume_forces_fast(const FaceModel& model, const Real* x, Real* f, ForceBuffers& buffers);
 
 /// Muscle drive forces f_i = k_d (target - x) on driven fascia nodes (eq. 6 via eq. 4's f_i).
 void add_drive_forces(const FaceModel& model, const Real* x, const Real* drive_target, Real* f);

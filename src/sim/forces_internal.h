@@ -1,0 +1,18 @@
+#pragma once
+// Test hooks for the force kernels (private to src/sim and the tests): which instruction-set path
+// the fast force functions use, and a way to run every path on one machine.
+
+namespace physface::detail {
+
+enum class ForceIsa { scalar = 0, avx2 = 1, avx512 = 2 };
+
+/// The best path this CPU (and OS) supports; the fast force functions use it unless overridden.
+ForceIsa best_force_isa();
+/// The path in use.
+ForceIsa active_force_isa();
+/// Selects a path (clamped to what the CPU supports); returns the one now active. Not thread-safe
+/// against concurrent force evaluations: for tests and benchmarks.
+ForceIsa set_force_isa(ForceIsa isa);
+const char* force_isa_name(ForceIsa isa);
+
+}  // namespace physface::detail
