@@ -171,3 +171,17 @@ TEST(Fig4, PatchWithOneLinearMuscleDeforms) {
 }
 
 }  // namespace
+
+namespace {
+
+TEST(Bench, QuickRunWritesItsTables) {
+  const std::string dir = tmp("bench_out");
+  fs::create_directories(dir);
+  const CliRun r = run("bench --quick --scenes lattice -o " + dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir + "/results.md"));
+  EXPECT_TRUE(fs::exists(dir + "/results.json"));
+  EXPECT_NE(r.output.find("plain reference rk2"), std::string::npos) << r.output;
+}
+
+}  // namespace
