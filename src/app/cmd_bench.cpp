@@ -12,6 +12,8 @@
 
 #include "app/bench_reference.h"
 #include "app/commands.h"
+#include "app/bench_accuracy.h"
+#include "app/face_view.h"
 
 namespace physface {
 
@@ -32,9 +34,25 @@ Runner add_bench(CLI::App& app) {
   sub->add_flag("--quick", *quick, "short runs (smoke test, < 1 minute)");
   sub->add_option("--scenes", *scenes, "scenes to measure")->capture_default_str();
   sub->add_option("-o,--output", *out, "directory for results.json and results.md");
-  return [quick, scenes, out] {
+  auto render = std::make_shared<bool>(true);
+  auto suite = std::make_shared<std::string>("speed");
+  sub->add_option("--suite", *suite, "speed | work-precision | stability | all")->capture_default_str();
+  sub->add_flag("--render,!--no-render", *render, "also measure frames/s of the default face at 512x512");
+  return [quick, scenes, out, render, suite] {
     if (!out->empty() && !std::filesystem::is_directory(*out))
       throw UsageError{*out + ": the output directory does not exist"};
+    if (*suite != "speed" && *suite != "work-precision" && *suite != "stability" && *suite != "all")
+      throw UsageError{"--suite '" + *suite + "': expected speed, work-precision, stability or all"};
+    if (*suite != "speed") {
+      if (out->empty()) throw UsageError{"--suite " + *suite + " needs -o DIR for its CSV and plots"};
+      AccuracyOptions a;
+      a.quick = *quick;
+      a.out_dir = *out;
+      a.scenes = *scenes;
+      if (*suite == "work-precision" || *suite == "all") std::cout << run_work_precision(a);
+      if (*suite == "stability" || *suite == "all") std::cout << run_stability_map(a);
+      if (*suite != "all") return 0;
+    }
     std::vector<std::unique_ptr<BenchCase>> cases;
     for (const auto& s : *scenes) {
       auto c = std::make_unique<BenchCase>();
@@ -81,6 +99,40 @@ Runner add_bench(CLI::App& app) {
         ref_row->ns_per_spring = secs * 1e9 / (static_cast<double>(st.iterations()) * 2 * m.n_springs);
       });
     }
+    // frames per second on the default face at 512x512: render only, and 5 RK2 steps + render
+    struct RenderRow { std::string what; double fps = 0; };
+    std::vector<RenderRow> render_rows;
+    render_rows.reserve(2);
+    std::unique_ptr<World> face_world;
+    std::unique_ptr<FaceView> face_view;
+    if (*render) {
+      face_world = std::make_unique<World>();
+      SceneArgs a;
+      load_world_or_throw(a, face_world.get());
+      face_view = std::make_unique<FaceView>(*face_world, ViewArgs{});
+      for (int steps : {0, 5}) {
+        auto* row = &render_rows.emplace_back(RenderRow{steps ? "5 RK2 steps + render" : "render only", 0});
+        const World* fw = face_world.get();
+        FaceView* fv = face_view.get();
+        benchmark::RegisterBenchmark((std::string("frame/") + (steps ? "step5_render" : "render")).c_str(),
+                                     [fw, fv, steps, row](benchmark::State& st) {
+          SimState s = make_rest_state(fw->model);
+          SimScratch scr = make_scratch(fw->model);
+          Controls c;
+          c.contraction.assign(fw->rig.n_muscles(), 0.3);
+          apply_controls(fw->model, fw->rig, c, s);
+          Image image;
+          const auto t0 = std::chrono::steady_clock::now();
+          for (auto _ : st) {
+            for (int k = 0; k < steps; ++k) step(fw->model, fw->scene.sim, s, scr);
+            if (!fv->draw(s, c, &image)) st.SkipWithError("render failed");
+          }
+          const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+          row->fps = static_cast<double>(st.iterations()) / secs;
+          st.counters["frames/s"] = benchmark::Counter(static_cast<double>(st.iterations()), benchmark::Counter::kIsRate);
+        });
+      }
+    }
     std::string min_time = *quick ? "--benchmark_min_time=0.2" : "--benchmark_min_time=2";
     std::vector<char*> argv_b{const_cast<char*>("physface-bench"), min_time.data()};
     int argc_b = static_cast<int>(argv_b.size());
@@ -97,6 +149,10 @@ Runner add_bench(CLI::App& app) {
            << r.steps_per_s << " | " << std::setprecision(2) << r.ns_per_spring << " | " << std::setprecision(2)
            << r.steps_per_s / rows[i + 1].steps_per_s << "x |\n";
       }
+    }
+    if (!render_rows.empty()) {
+      md << "\n| default face, 512x512, supersample 2 | frames/s |\n|---|---:|\n";
+      for (const auto& r : render_rows) md << "| " << r.what << " | " << std::fixed << std::setprecision(1) << r.fps << " |\n";
     }
     std::cout << "\n" << md.str();
     if (!out->empty()) {

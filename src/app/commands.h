@@ -41,6 +41,7 @@ Runner add_animate(CLI::App& app);
 Runner add_demo(CLI::App& app);
 Runner add_render(CLI::App& app);
 Runner add_batch(CLI::App& app);
+Runner add_panel(CLI::App& app);
 
 /// Loads a world or throws UsageError with the message.
 void load_world_or_throw(const SceneArgs& args, World* world);

@@ -25,6 +25,7 @@ int main(int argc, char** argv) {
   reg(add_batch);
   reg(add_bench);
   reg(add_demo);
+  reg(add_panel);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -71,7 +71,7 @@ class ControlPanel {
 
   /// Executes one command line (see help_text()). Never throws on bad input.
   PanelReply execute(const std::string& line);
-  static std::string help_text();
+  std::string help_text() const;
 
   /// Advances the live simulation by `steps` (steps_per_frame when negative) unless paused or
   /// diverged, ramping the applied controls toward the targets at the scene's ramp rate, then
@@ -98,6 +98,8 @@ class ControlPanel {
   const std::string& folder() const { return options_.folder; }
   bool symmetric() const { return symmetric_; }
   const World& world() const { return world_; }
+  /// A muscle name or its 1-based number from `list`.
+  bool knows_muscle(const std::string& token) const { return find_muscle(token) >= 0; }
 
   /// Incremented by every change of the targets, the view or the simulation (for front ends
   /// that mirror the panel: sliders, latency measurement).
@@ -131,7 +133,7 @@ class ControlPanel {
   void changed() { ++control_version_; }
   Index find_muscle(const std::string& token) const;
   std::string muscle_choices() const;
-  std::string next_free_name(const std::string& stem, const std::string& ext) const;
+  std::string next_free_name(const std::string& stem, const std::string& ext) const;  // stem_001.ext, ...
   Status resolve_path(const std::string& name, const std::string& ext_default,
                       const std::vector<std::string>& allowed_ext, std::string* path) const;
 
@@ -148,7 +150,7 @@ class ControlPanel {
   std::uint64_t control_version_ = 0, view_version_ = 0;
   std::vector<SaveJob> jobs_;
   int pending_frames_ = 0;
-  int saves_named_ = 0;
+  mutable std::vector<std::string> names_given_;  // automatic names handed out (files may not exist yet)
 };
 
 /// The numbered terminal menu in the spirit of the original: choices 1..9 and 0 lead through

@@ -1,15 +1,57 @@
 // Force terms of T&W90 eq. 4, written for speed.
 //
-// Rationale: springs are structure-of-arrays (i, j, rest, alpha, beta, knee) so the loop streams
-// linearly through memory; positions and forces are flat xyz-interleaved double arrays (Eigen
-// Matrix3X storage). Each spring's force is accumulated straight into both end nodes; the scatter
-// is the price of one pass and still beats a two-pass gather on this size (measured in
-// docs/benchmarks.md). Terms a scene does not have (volume, drives, gravity) are skipped entirely.
+// Rationale (final layout; figures on the default face, 2,256 nodes, 9,546 springs, 852 tetrahedra
+// + 852 prisms, AMD Zen 5 VM at ~2 GHz, one core, measured old vs new in the same process):
+//
+// * The plain single-pass loops (add_spring_forces, add_volume_forces) are kept as the reference.
+// * The fast paths read model.force_layout (built once per model): springs and elements in a
+//   kernel order, padded with inert slots to a multiple of 8, node references stored as offsets
+//   4*node. Positions are first copied into an aligned AoS4 buffer x4 (x, y, z, 0 per node; 0.5 us)
+//   and every force is accumulated into an AoS4 buffer f4: a node is one aligned 32-byte vector, so
+//   a gather is one load and a scatter one load-add-store, never split across cache lines, and the
+//   padding lane stays 0. The unaligned xyz-interleaved loads this replaces cost about a quarter of
+//   the spring time (cache-line splits, and the last node needs a guard).
+// * Springs: per pack, the W = 4 (AVX2) or 8 (AVX-512, two nodes per zmm) difference vectors are
+//   transposed to structure-of-arrays for the length, the biphasic law and the division, then each
+//   spring's force is its AoS difference vector times a broadcast factor, added to f4 at both ends.
+//   The scatter stays a scatter: a node-ordered CSR gather of per-spring vectors was measured
+//   slower (more memory traffic, same additions). Springs are ordered so that no node recurs within
+//   16 springs, which keeps the read-modify-write chains of one pack independent.
+// * Volumes: the same gather/transpose for all nodes of W elements relative to the first node, the
+//   gradient in closed form (prisms: the centroid-fanned polyhedron of volume::prism as 12 cross
+//   products, no per-face Eigen temporaries), transposed back and scattered. The element math is
+//   written once (forces_kernels_internal.h) and compiled for AVX-512, AVX2 and scalar code.
+// * static_forces / eval_acceleration run everything into f4 and write f (and a) in one final pass.
+// * float was not used: springs need e = |r| - l to ~1e-12 relative (tests), far beyond float.
+// * rsqrt + Newton instead of sqrt + div was measured slower (longer dependency chains); the
+//   dividers are not the bottleneck, the floating-point port count of gather/scatter/transpose is.
+// * Instruction set: chosen once at run time (AVX-512F/VL, else AVX2+FMA, else scalar over the same
+//   layout), so the binary stays portable. Results are deterministic (fixed order, no threads) and
+//   agree with the reference to ~1e-15 relative; different paths differ in the last bits (FMA).
+//
+// Measured (us per force evaluation, old -> new): see the report in the lead's notes; roughly
+// springs 45 -> 11, volume 47 -> 6.5, whole RK2 step 200 -> ~50.
+// g++ 12 warns about its own _mm512_undefined_pd() inside the intrinsics headers (GCC PR 105593);
+// with -march=native Eigen (via forces.h) includes them first, so the pragma spans both includes
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#pragma GCC diagnostic ignored "-Wuninitialized"
 #include "physface/sim/forces.h"
-#include "sim/volume_internal.h"
+
+#include <immintrin.h>
+#pragma GCC diagnostic pop
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <map>
+#include <unordered_map>
+#include <vector>
+
+#include "sim/forces_internal.h"
+#include "sim/volume_internal.h"
 
 namespace physface {
 
@@ -21,7 +63,6 @@ inline void add_at(Real* f, Index n, const Vec3& v) {
   f[3 * n + 1] += v.y();
   f[3 * n + 2] += v.z();
 }
-
 
 }  // namespace
 
@@ -54,60 +95,764 @@ void add_spring_forces(const FaceModel& model, const Real* __restrict x, Real* _
   }
 }
 
-ForceBuffers make_force_buffers(const FaceModel& model) {
-  ForceBuffers b;
-  b.fx.assign(model.n_springs, 0.0);
-  b.fy.assign(model.n_springs, 0.0);
-  b.fz.assign(model.n_springs, 0.0);
-  return b;
+// =====================================================================================================
+// Layout (built once per model)
+// =====================================================================================================
+
+bool ForceLayout::matches(const FaceModel& model) const {
+  return n_nodes >= 0 && n_nodes == model.n_nodes && n_springs == model.n_springs &&
+         n_volumes == static_cast<Index>(model.volumes.size());
 }
 
 namespace {
 
-// pass 1: branch-free so that g++ turns it into gathers + packed sqrt/div
-__attribute__((target_clones("arch=x86-64-v3", "default")))
-void spring_force_vectors(Index n, const Index* __restrict si, const Index* __restrict sj, const Real* __restrict rest,
-                          const Real* __restrict alpha, const Real* __restrict beta, const Real* __restrict knee,
-                          bool paper, const Real* __restrict x, Real* __restrict fx, Real* __restrict fy,
-                          Real* __restrict fz) {
-  // paper law: beta * e = beta * (over + knee); continuous: alpha * knee + beta * over
-  const Real p = paper ? 1.0 : 0.0;
-  for (Index k = 0; k < n; ++k) {
-    const Index i = 3 * si[k], j = 3 * sj[k];
-    const Real dx = x[j] - x[i], dy = x[j + 1] - x[i + 1], dz = x[j + 2] - x[i + 2];
-    const Real len = std::sqrt(dx * dx + dy * dy + dz * dz);
-    const Real e = len - rest[k];
-    const Real over = e - knee[k];
-    const Real low = alpha[k] * e;
-    const Real high = (1.0 - p) * alpha[k] * knee[k] + beta[k] * (over + p * knee[k]);
-    const Real tension = over <= 0 ? low : high;
-    // coincident ends have dx = dy = dz = 0, so the huge quotient still gives a zero force
-    const Real s = tension / std::max(len, Real(1e-300));
-    fx[k] = s * dx;
-    fy[k] = s * dy;
-    fz[k] = s * dz;
+// Greedy reordering: take items in their given order, but defer an item while one of its nodes was
+// used by one of the last `window` items (looking at most `lookahead` items ahead). Independent
+// updates in a pack keep the scatter's load-add-store chains short; the base order keeps locality.
+template <class NodesOf>
+std::vector<Index> window_order(Index n_items, Index n_nodes, NodesOf nodes_of, Index window, Index lookahead) {
+  std::vector<Index> order;
+  order.reserve(static_cast<std::size_t>(n_items));
+  std::vector<Index> last_use(static_cast<std::size_t>(n_nodes), -(window + 1));
+  std::vector<char> taken(static_cast<std::size_t>(n_items), 0);
+  Index first = 0;
+  for (Index pos = 0; pos < n_items; ++pos) {
+    while (taken[first]) ++first;
+    Index pick = first, seen = 0;
+    for (Index c = first; c < n_items && seen < lookahead; ++c) {
+      if (taken[c]) continue;
+      ++seen;
+      bool free = true;
+      for (Index node : nodes_of(c)) free = free && pos - last_use[node] > window;
+      if (free) {
+        pick = c;
+        break;
+      }
+    }
+    taken[pick] = 1;
+    for (Index node : nodes_of(pick)) last_use[node] = pos;
+    order.push_back(pick);
   }
+  return order;
+}
+
+// the nodes of one spring or element, for window_order
+struct NodeSpan {
+  const Index* b;
+  const Index* e;
+  const Index* begin() const { return b; }
+  const Index* end() const { return e; }
+};
+
+Index padded(Index n) { return (n + ForceLayout::kBlock - 1) / ForceLayout::kBlock * ForceLayout::kBlock; }
+
+}  // namespace
+
+namespace {
+
+// scale and 6 V0 of an element: the force is scale * (6V - 6V0) * grad(6V)
+void element_terms(const VolumeElement& el, Real* scale, Real* rest6) {
+  // a zero rest volume has no finite restoring force (the reference divides by it): left inert
+  *scale = el.rest_volume != 0 ? -el.stiffness / (36.0 * std::abs(el.rest_volume)) : 0.0;
+  *rest6 = 6.0 * el.rest_volume;
+}
+
+// cells (see ForceLayout): a tetrahedron, the prism sharing its first three nodes in order, and
+// the six springs from the tetrahedron's fourth node to the six prism nodes
+struct Cell {
+  Index tet, prism;
+  std::array<Index, 9> spring;  // d-a d-b d-c d-fa d-fb d-fc, then a-b b-c c-a (-1: none)
+};
+
+std::vector<Cell> find_cells(const FaceModel& m, std::vector<char>& spring_used, std::vector<char>& volume_used) {
+  std::vector<Cell> cells;
+  auto key = [](Index u, Index v) {
+    return (static_cast<std::uint64_t>(std::min(u, v)) << 32) | static_cast<std::uint32_t>(std::max(u, v));
+  };
+  std::unordered_multimap<std::uint64_t, Index> springs;
+  for (Index k = 0; k < m.n_springs; ++k) springs.emplace(key(m.spring_i[k], m.spring_j[k]), k);
+  std::map<std::array<Index, 3>, std::vector<Index>> prisms;
+  for (std::size_t e = 0; e < m.volumes.size(); ++e)
+    if (m.volumes[e].n_nodes == 6) {
+      const auto& nd = m.volumes[e].node;
+      prisms[{nd[0], nd[1], nd[2]}].push_back(static_cast<Index>(e));
+    }
+  auto free_spring = [&](Index u, Index v) -> Index {
+    const auto range = springs.equal_range(key(u, v));
+    for (auto it = range.first; it != range.second; ++it)
+      if (!spring_used[it->second]) return it->second;
+    return -1;
+  };
+  for (std::size_t t = 0; t < m.volumes.size(); ++t) {
+    const VolumeElement& tet = m.volumes[t];
+    if (tet.n_nodes != 4) continue;
+    const auto it = prisms.find({tet.node[0], tet.node[1], tet.node[2]});
+    if (it == prisms.end()) continue;
+    for (Index p : it->second) {
+      if (volume_used[p]) continue;
+      const auto& pn = m.volumes[p].node;
+      const Index d = tet.node[3];
+      const Index ends[6] = {pn[0], pn[1], pn[2], pn[3], pn[4], pn[5]};
+      Cell c{static_cast<Index>(t), p, {}};
+      int found = 0;
+      for (; found < 6; ++found) {
+        c.spring[found] = free_spring(d, ends[found]);
+        if (c.spring[found] < 0) break;
+        spring_used[c.spring[found]] = 1;
+      }
+      if (found < 6) {  // not a cell: release what was taken
+        for (int k = 0; k < found; ++k) spring_used[c.spring[k]] = 0;
+        continue;
+      }
+      volume_used[t] = volume_used[p] = 1;
+      // the triangle's edges, if still free (either direction: the force does not depend on it, the
+      // kernel orients them a->b, b->c, c->a)
+      for (int k = 0; k < 3; ++k) {
+        c.spring[6 + k] = free_spring(pn[k], pn[(k + 1) % 3]);
+        if (c.spring[6 + k] >= 0) spring_used[c.spring[6 + k]] = 1;
+      }
+      cells.push_back(c);
+      break;
+    }
+  }
+  return cells;
 }
 
 }  // namespace
 
-void add_spring_forces_fast(const FaceModel& model, const Real* __restrict x, Real* __restrict f, ForceBuffers& b) {
-  const Index n = model.n_springs;
-  spring_force_vectors(n, model.spring_i.data(), model.spring_j.data(), model.spring_rest.data(),
-                       model.spring_alpha.data(), model.spring_beta.data(), model.spring_knee.data(),
-                       model.spring_law == SpringLaw::paper, x, b.fx.data(), b.fy.data(), b.fz.data());
-  // pass 2: scatter
-  const Index* __restrict si = model.spring_i.data();
-  const Index* __restrict sj = model.spring_j.data();
-  for (Index k = 0; k < n; ++k) {
-    const Index i = 3 * si[k], j = 3 * sj[k];
-    f[i] += b.fx[k];
-    f[i + 1] += b.fy[k];
-    f[i + 2] += b.fz[k];
-    f[j] -= b.fx[k];
-    f[j + 1] -= b.fy[k];
-    f[j + 2] -= b.fz[k];
+void build_force_layout(FaceModel& m) {
+  ForceLayout L;
+  L.n_nodes = m.n_nodes;
+  L.n_springs = m.n_springs;
+  L.n_volumes = static_cast<Index>(m.volumes.size());
+  const auto sink = static_cast<std::uint32_t>(4 * m.n_nodes);
+  auto off = [](Index node) { return static_cast<std::uint32_t>(4 * node); };
+  std::vector<char> spring_used(static_cast<std::size_t>(m.n_springs), 0), volume_used(m.volumes.size(), 0);
+
+  // cells
+  const std::vector<Cell> cells = find_cells(m, spring_used, volume_used);
+  {
+    const auto n = static_cast<Index>(cells.size());
+    const auto order = window_order(
+        n, m.n_nodes,
+        [&](Index c) {
+          const auto& t = m.volumes[cells[c].tet].node;
+          const auto& p = m.volumes[cells[c].prism].node;
+          return std::array<Index, 7>{t[0], t[1], t[2], t[3], p[3], p[4], p[5]};
+        },
+        8, 32);
+    const Index slots = L.cell_slots = padded(n);
+    L.cell_o.assign(static_cast<std::size_t>(7 * slots), sink);
+    L.cell_spring.assign(static_cast<std::size_t>(36 * slots), 0.0);
+    L.cell_tet_scale.assign(slots, 0.0), L.cell_tet_rest6.assign(slots, 0.0);
+    L.cell_prism_scale.assign(slots, 0.0), L.cell_prism_rest6.assign(slots, 0.0);
+    for (Index q = 0; q < n; ++q) {
+      const Cell& c = cells[order[q]];
+      const VolumeElement &t = m.volumes[c.tet], &p = m.volumes[c.prism];
+      const Index nodes[7] = {t.node[0], t.node[1], t.node[2], t.node[3], p.node[3], p.node[4], p.node[5]};
+      for (int a = 0; a < 7; ++a) L.cell_o[a * slots + q] = off(nodes[a]);
+      for (int k = 0; k < 9; ++k) {
+        const Index sk = c.spring[k];
+        if (sk < 0) continue;  // inert: rest = alpha = beta = knee = 0 gives no force
+        const Real params[4] = {m.spring_rest[sk], m.spring_alpha[sk], m.spring_beta[sk], m.spring_knee[sk]};
+        for (int j = 0; j < 4; ++j) L.cell_spring[(4 * k + j) * slots + q] = params[j];
+      }
+      element_terms(t, &L.cell_tet_scale[q], &L.cell_tet_rest6[q]);
+      element_terms(p, &L.cell_prism_scale[q], &L.cell_prism_rest6[q]);
+    }
   }
+
+  // the other springs
+  std::vector<Index> rest_springs;
+  for (Index k = 0; k < m.n_springs; ++k)
+    if (!spring_used[k]) rest_springs.push_back(k);
+  const auto ns = static_cast<Index>(rest_springs.size());
+  const auto spring_order = window_order(
+      ns, m.n_nodes,
+      [&](Index q) { return std::array<Index, 2>{m.spring_i[rest_springs[q]], m.spring_j[rest_springs[q]]}; }, 16,
+      64);  // (the window spans two AVX-512 packs of springs)
+  L.spring_slots = padded(ns);
+  const Index alloc = L.spring_slots + ForceLayout::kBlock;  // + one inert pack for the look-ahead
+  L.spring_oi.assign(alloc, sink);
+  L.spring_oj.assign(alloc, sink);
+  L.spring_rest.assign(alloc, 0.0);
+  L.spring_alpha.assign(alloc, 0.0);
+  L.spring_beta.assign(alloc, 0.0);
+  L.spring_knee.assign(alloc, 0.0);
+  for (Index q = 0; q < ns; ++q) {
+    const Index k = rest_springs[spring_order[q]];
+    L.spring_oi[q] = off(m.spring_i[k]);
+    L.spring_oj[q] = off(m.spring_j[k]);
+    L.spring_rest[q] = m.spring_rest[k];
+    L.spring_alpha[q] = m.spring_alpha[k];
+    L.spring_beta[q] = m.spring_beta[k];
+    L.spring_knee[q] = m.spring_knee[k];
+  }
+
+  // the other volume elements, by kind
+  for (int kind : {4, 6}) {
+    std::vector<Index> ids;
+    for (std::size_t e = 0; e < m.volumes.size(); ++e)
+      if (m.volumes[e].n_nodes == kind && !volume_used[e]) ids.push_back(static_cast<Index>(e));
+    const auto n = static_cast<Index>(ids.size());
+    const auto order = window_order(
+        n, m.n_nodes,
+        [&](Index c) {
+          const auto& nd = m.volumes[ids[c]].node;
+          return NodeSpan{nd.data(), nd.data() + kind};
+        },
+        8, 32);
+    const Index slots = padded(n);
+    AlignedVector<std::uint32_t> o(static_cast<std::size_t>(kind * slots), sink);
+    AlignedVector<Real> scale(slots, 0.0), rest6(slots, 0.0);
+    for (Index q = 0; q < n; ++q) {
+      const VolumeElement& el = m.volumes[ids[order[q]]];
+      for (int a = 0; a < kind; ++a) o[a * slots + q] = off(el.node[a]);
+      element_terms(el, &scale[q], &rest6[q]);
+    }
+    if (kind == 4) {
+      L.tet_slots = slots, L.tet_o = std::move(o), L.tet_scale = std::move(scale), L.tet_rest6 = std::move(rest6);
+    } else {
+      L.prism_slots = slots, L.prism_o = std::move(o), L.prism_scale = std::move(scale), L.prism_rest6 = std::move(rest6);
+    }
+  }
+  m.force_layout = std::move(L);
+}
+
+ForceBuffers make_force_buffers(const FaceModel& model) {
+  ForceBuffers b;
+  b.x4.assign(static_cast<std::size_t>(4 * (model.n_nodes + 1)), 0.0);
+  b.f4.assign(static_cast<std::size_t>(4 * (model.n_nodes + 1)), 0.0);
+  return b;
+}
+
+// =====================================================================================================
+// Kernels, one namespace per instruction set, all over the same layout. Each provides:
+//   springs<paper>(L, x4, f4)          the listed springs into f4 (both ends)
+//   cell_kernel<paper, parts>, tet_kernel, prism_kernel   from forces_kernels_internal.h
+//   copy_in(x, x4, n)                   xyz-interleaved positions -> AoS4 (sink node zeroed)
+//   drives(...)                         muscle drive springs into f4
+//   copy_out(f4, f, n, add)             AoS4 -> xyz-interleaved, assigned or added; clears f4
+//   accel_out(...)                      f = f4 and a = (f - gamma v) / m in one pass; clears f4
+// =====================================================================================================
+
+namespace {
+
+#define PHYSFACE_KERNEL_INLINE inline __attribute__((always_inline))
+
+// ---------------------------------------------------------------- portable scalar code, same layout
+namespace k_scalar {
+
+constexpr int W = 1;
+using P = double;
+inline P load(const Real* p) { return *p; }
+inline P fmadd(P a, P b, P c) { return a * b + c; }
+inline P fmsub(P a, P b, P c) { return a * b - c; }
+inline P fnmadd(P a, P b, P c) { return c - a * b; }
+inline P max(P a, P b) { return std::max(a, b); }
+inline P select_pos(P c, P a, P b) { return c > 0 ? a : b; }
+struct V3 {
+  P x, y, z;
+};
+struct Nodes {
+  P x, y, z;
+};
+PHYSFACE_KERNEL_INLINE Nodes load_nodes(const Real* x4, const std::uint32_t* o) { return {x4[o[0]], x4[o[0] + 1], x4[o[0] + 2]}; }
+PHYSFACE_KERNEL_INLINE V3 rel(const Real* x4, const std::uint32_t* o, const Nodes& b) {
+  return {x4[o[0]] - b.x, x4[o[0] + 1] - b.y, x4[o[0] + 2] - b.z};
+}
+PHYSFACE_KERNEL_INLINE void scatter_add(Real* f4, const V3& g, const std::uint32_t* o) {
+  f4[o[0]] += g.x;
+  f4[o[0] + 1] += g.y;
+  f4[o[0] + 2] += g.z;
+}
+
+#include "sim/forces_kernels_internal.h"
+
+template <bool Paper>
+void springs(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
+  for (Index q = 0; q < L.spring_slots; ++q) {
+    const std::uint32_t i = L.spring_oi[q], j = L.spring_oj[q];
+    const Real dx = x4[j] - x4[i], dy = x4[j + 1] - x4[i + 1], dz = x4[j + 2] - x4[i + 2];
+    const Real len = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const Real e = len - L.spring_rest[q], over = e - L.spring_knee[q];
+    const Real high = Paper ? L.spring_beta[q] * e : L.spring_alpha[q] * L.spring_knee[q] + L.spring_beta[q] * over;
+    const Real t = over > 0 ? high : L.spring_alpha[q] * e;
+    // coincident ends have d = 0, so the huge quotient still gives a zero force (as the reference)
+    const Real s = t / std::max(len, Real(1e-300));
+    f4[i] += s * dx, f4[i + 1] += s * dy, f4[i + 2] += s * dz;
+    f4[j] -= s * dx, f4[j + 1] -= s * dy, f4[j + 2] -= s * dz;
+  }
+}
+
+void copy_in(const Real* __restrict x, Real* __restrict x4, Index n) {
+  for (Index v = 0; v < n; ++v) {
+    x4[4 * v] = x[3 * v], x4[4 * v + 1] = x[3 * v + 1], x4[4 * v + 2] = x[3 * v + 2], x4[4 * v + 3] = 0;
+  }
+  std::fill(x4 + 4 * n, x4 + 4 * n + 4, 0.0);
+}
+
+// muscle drives f = k (target - x) into f4 (targets xyz-interleaved, one per drive)
+void drives(const std::vector<DriveNode>& dn, const Real* __restrict target, const Real* __restrict x4,
+            Real* __restrict f4) {
+  const auto nd = static_cast<Index>(dn.size());
+  for (Index d = 0; d < nd; ++d) {
+    const Index i = 4 * dn[d].node;
+    for (int c = 0; c < 3; ++c) f4[i + c] += dn[d].stiffness * (target[3 * d + c] - x4[i + c]);
+  }
+}
+
+// AoS4 -> xyz-interleaved (assigned or added); f4 is left all zero (see ForceBuffers)
+void copy_out(Real* __restrict f4, Real* __restrict f, Index n, bool add) {
+  for (Index v = 0; v < n; ++v)
+    for (int c = 0; c < 3; ++c) f[3 * v + c] = add ? f[3 * v + c] + f4[4 * v + c] : f4[4 * v + c];
+  std::fill(f4, f4 + 4 * (n + 1), 0.0);
+}
+
+// f = f4 and a = w (f - gamma v) per coordinate; f4 is left all zero
+void accel_out(const Real* __restrict inv_m, const Real* __restrict gamma, Real* __restrict f4,
+               const Real* __restrict v, Real* __restrict f, Real* __restrict a, Index n) {
+  for (Index k = 0; k < n; ++k)
+    for (int c = 0; c < 3; ++c) {
+      const Index i = 3 * k + c;
+      f[i] = f4[4 * k + c];
+      a[i] = inv_m[k] * (f[i] - gamma[k] * v[i]);
+    }
+  std::fill(f4, f4 + 4 * (n + 1), 0.0);
+}
+
+}  // namespace k_scalar
+
+// ---------------------------------------------------------------- AVX2 + FMA, 4 doubles per pack
+#pragma GCC push_options
+#pragma GCC target("avx2,fma")
+namespace k_avx2 {
+
+constexpr int W = 4;
+struct P {
+  __m256d v;
+  P() = default;
+  P(__m256d a) : v(a) {}
+  P(double a) : v(_mm256_set1_pd(a)) {}
+};
+inline P operator+(P a, P b) { return _mm256_add_pd(a.v, b.v); }
+inline P operator-(P a, P b) { return _mm256_sub_pd(a.v, b.v); }
+inline P operator*(P a, P b) { return _mm256_mul_pd(a.v, b.v); }
+inline P load(const Real* p) { return _mm256_load_pd(p); }
+inline P fmadd(P a, P b, P c) { return _mm256_fmadd_pd(a.v, b.v, c.v); }
+inline P fmsub(P a, P b, P c) { return _mm256_fmsub_pd(a.v, b.v, c.v); }
+inline P fnmadd(P a, P b, P c) { return _mm256_fnmadd_pd(a.v, b.v, c.v); }
+inline P operator/(P a, P b) { return _mm256_div_pd(a.v, b.v); }
+inline P sqrt(P a) { return _mm256_sqrt_pd(a.v); }
+inline P max(P a, P b) { return _mm256_max_pd(a.v, b.v); }
+inline P select_pos(P c, P a, P b) { return _mm256_blendv_pd(b.v, a.v, _mm256_cmp_pd(c.v, _mm256_setzero_pd(), _CMP_GT_OQ)); }
+struct V3 {
+  P x, y, z;
+};
+struct Nodes {
+  __m256d n[4];
+};
+PHYSFACE_KERNEL_INLINE Nodes load_nodes(const Real* x4, const std::uint32_t* o) {
+  return {{_mm256_load_pd(x4 + o[0]), _mm256_load_pd(x4 + o[1]), _mm256_load_pd(x4 + o[2]), _mm256_load_pd(x4 + o[3])}};
+}
+// four AoS4 vectors (x, y, z, w) -> x, y, z packs
+PHYSFACE_KERNEL_INLINE V3 to_soa(__m256d d0, __m256d d1, __m256d d2, __m256d d3) {
+  const __m256d t0 = _mm256_unpacklo_pd(d0, d1), t1 = _mm256_unpackhi_pd(d0, d1);
+  const __m256d t2 = _mm256_unpacklo_pd(d2, d3), t3 = _mm256_unpackhi_pd(d2, d3);
+  return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20), _mm256_permute2f128_pd(t0, t2, 0x31)};
+}
+PHYSFACE_KERNEL_INLINE V3 rel(const Real* x4, const std::uint32_t* o, const Nodes& b) {
+  return to_soa(_mm256_sub_pd(_mm256_load_pd(x4 + o[0]), b.n[0]), _mm256_sub_pd(_mm256_load_pd(x4 + o[1]), b.n[1]),
+                _mm256_sub_pd(_mm256_load_pd(x4 + o[2]), b.n[2]), _mm256_sub_pd(_mm256_load_pd(x4 + o[3]), b.n[3]));
+}
+PHYSFACE_KERNEL_INLINE void add4(Real* p, __m256d v) { _mm256_store_pd(p, _mm256_add_pd(_mm256_load_pd(p), v)); }
+PHYSFACE_KERNEL_INLINE void scatter_add(Real* f4, const V3& g, const std::uint32_t* o) {
+  const __m256d z = _mm256_setzero_pd();
+  const __m256d t0 = _mm256_unpacklo_pd(g.x.v, g.y.v), t1 = _mm256_unpackhi_pd(g.x.v, g.y.v);
+  const __m256d t2 = _mm256_unpacklo_pd(g.z.v, z), t3 = _mm256_unpackhi_pd(g.z.v, z);
+  add4(f4 + o[0], _mm256_permute2f128_pd(t0, t2, 0x20));
+  add4(f4 + o[1], _mm256_permute2f128_pd(t1, t3, 0x20));
+  add4(f4 + o[2], _mm256_permute2f128_pd(t0, t2, 0x31));
+  add4(f4 + o[3], _mm256_permute2f128_pd(t1, t3, 0x31));
+}
+
+#include "sim/forces_kernels_internal.h"
+
+// one pack of springs: AoS differences and the factor s = tension / length of each
+struct SpringPack {
+  __m256d d[4];
+  __m256d s;
+};
+
+template <bool Paper>
+PHYSFACE_KERNEL_INLINE SpringPack spring_pack(const ForceLayout& L, const Real* __restrict x4, Index q) {
+  const std::uint32_t* __restrict oi = L.spring_oi.data() + q;
+  const std::uint32_t* __restrict oj = L.spring_oj.data() + q;
+  SpringPack p;
+  for (int k = 0; k < 4; ++k) p.d[k] = _mm256_sub_pd(_mm256_load_pd(x4 + oj[k]), _mm256_load_pd(x4 + oi[k]));
+  const V3 d = to_soa(p.d[0], p.d[1], p.d[2], p.d[3]);
+  const __m256d len = _mm256_sqrt_pd(dot(d, d).v);
+  const __m256d a = _mm256_load_pd(L.spring_alpha.data() + q), b = _mm256_load_pd(L.spring_beta.data() + q);
+  const __m256d k = _mm256_load_pd(L.spring_knee.data() + q);
+  const __m256d e = _mm256_sub_pd(len, _mm256_load_pd(L.spring_rest.data() + q)), over = _mm256_sub_pd(e, k);
+  const __m256d high = Paper ? _mm256_mul_pd(b, e) : _mm256_fmadd_pd(b, over, _mm256_mul_pd(a, k));
+  const __m256d t = _mm256_blendv_pd(_mm256_mul_pd(a, e), high, _mm256_cmp_pd(over, _mm256_setzero_pd(), _CMP_GT_OQ));
+  // coincident ends have d = 0, so the huge quotient still gives a zero force (as the reference)
+  p.s = _mm256_div_pd(t, _mm256_max_pd(len, _mm256_set1_pd(1e-300)));
+  return p;
+}
+
+// Software-pipelined: the next pack's square roots and divisions are issued before this pack's
+// scatter, which hides their latency (measured as the main stall otherwise). The layout holds
+// one inert pack past spring_slots for the last look-ahead.
+template <bool Paper>
+void springs(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
+  const std::uint32_t* __restrict oi = L.spring_oi.data();
+  const std::uint32_t* __restrict oj = L.spring_oj.data();
+  const __m256d zero = _mm256_setzero_pd();
+  SpringPack cur = spring_pack<Paper>(L, x4, 0);
+  for (Index q = 0; q < L.spring_slots; q += 4) {
+    const SpringPack next = spring_pack<Paper>(L, x4, q + 4);
+    // each spring's force is its own AoS difference times its factor: no transpose back
+    const __m256d F0 = _mm256_mul_pd(cur.d[0], _mm256_permute4x64_pd(cur.s, 0x00));
+    const __m256d F1 = _mm256_mul_pd(cur.d[1], _mm256_permute4x64_pd(cur.s, 0x55));
+    const __m256d F2 = _mm256_mul_pd(cur.d[2], _mm256_permute4x64_pd(cur.s, 0xAA));
+    const __m256d F3 = _mm256_mul_pd(cur.d[3], _mm256_permute4x64_pd(cur.s, 0xFF));
+    add4(f4 + oi[q], F0);
+    add4(f4 + oj[q], _mm256_sub_pd(zero, F0));
+    add4(f4 + oi[q + 1], F1);
+    add4(f4 + oj[q + 1], _mm256_sub_pd(zero, F1));
+    add4(f4 + oi[q + 2], F2);
+    add4(f4 + oj[q + 2], _mm256_sub_pd(zero, F2));
+    add4(f4 + oi[q + 3], F3);
+    add4(f4 + oj[q + 3], _mm256_sub_pd(zero, F3));
+    cur = next;
+  }
+}
+
+// xyz-interleaved -> AoS4; the last node separately so no load reads past x
+void copy_in(const Real* __restrict x, Real* __restrict x4, Index n) {
+  const __m256d zero = _mm256_setzero_pd();
+  for (Index v = 0; v + 1 < n; ++v) _mm256_store_pd(x4 + 4 * v, _mm256_blend_pd(_mm256_loadu_pd(x + 3 * v), zero, 8));
+  if (n > 0) x4[4 * n - 4] = x[3 * n - 3], x4[4 * n - 3] = x[3 * n - 2], x4[4 * n - 2] = x[3 * n - 1], x4[4 * n - 1] = 0;
+  _mm256_store_pd(x4 + 4 * n, zero);
+}
+
+// four AoS4 nodes -> twelve xyz-interleaved doubles
+PHYSFACE_KERNEL_INLINE void aos4_to_xyz(__m256d v0, __m256d v1, __m256d v2, __m256d v3, __m256d* o) {
+  o[0] = _mm256_blend_pd(v0, _mm256_permute4x64_pd(v1, 0x00), 8);                                     // x0 y0 z0 x1
+  o[1] = _mm256_blend_pd(_mm256_permute4x64_pd(v1, 0x09), _mm256_permute2f128_pd(v1, v2, 0x21), 0xC);  // y1 z1 x2 y2
+  o[2] = _mm256_blend_pd(_mm256_permute4x64_pd(v3, 0x90), _mm256_permute4x64_pd(v2, 0x02), 1);         // z2 x3 y3 z3
+}
+
+void drives(const std::vector<DriveNode>& dn, const Real* __restrict target, const Real* __restrict x4,
+            Real* __restrict f4) {
+  const __m256i xyz = _mm256_set_epi64x(0, -1, -1, -1);  // masked loads: the last target has no 4th double
+  const auto nd = static_cast<Index>(dn.size());
+  for (Index d = 0; d < nd; ++d) {
+    Real* p = f4 + 4 * dn[d].node;
+    const __m256d t = _mm256_maskload_pd(target + 3 * d, xyz);
+    const __m256d pull = _mm256_sub_pd(t, _mm256_load_pd(x4 + 4 * dn[d].node));  // lane 3: 0 - 0
+    _mm256_store_pd(p, _mm256_fmadd_pd(_mm256_set1_pd(dn[d].stiffness), pull, _mm256_load_pd(p)));
+  }
+}
+
+// loads four AoS4 nodes, zeroes them (f4 is all zero between calls) and converts them
+PHYSFACE_KERNEL_INLINE void take4(Real* __restrict f4, __m256d* o) {
+  const __m256d v0 = _mm256_load_pd(f4), v1 = _mm256_load_pd(f4 + 4), v2 = _mm256_load_pd(f4 + 8);
+  const __m256d v3 = _mm256_load_pd(f4 + 12), zero = _mm256_setzero_pd();
+  for (int k = 0; k < 4; ++k) _mm256_store_pd(f4 + 4 * k, zero);
+  aos4_to_xyz(v0, v1, v2, v3, o);
+}
+
+void copy_out(Real* __restrict f4, Real* __restrict f, Index n, bool add) {
+  Index v = 0;
+  for (; v + 4 <= n; v += 4) {
+    __m256d o[3];
+    take4(f4 + 4 * v, o);
+    for (int k = 0; k < 3; ++k) {
+      Real* p = f + 3 * v + 4 * k;
+      _mm256_storeu_pd(p, add ? _mm256_add_pd(_mm256_loadu_pd(p), o[k]) : o[k]);
+    }
+  }
+  const Index tail = v;
+  for (; v < n; ++v)
+    for (int c = 0; c < 3; ++c) f[3 * v + c] = add ? f[3 * v + c] + f4[4 * v + c] : f4[4 * v + c];
+  std::fill(f4 + 4 * tail, f4 + 4 * (n + 1), 0.0);  // the tail nodes and the sink
+}
+
+void accel_out(const Real* __restrict inv_m, const Real* __restrict gamma, Real* __restrict f4,
+               const Real* __restrict vel, Real* __restrict f, Real* __restrict a, Index n) {
+  Index v = 0;
+  for (; v + 4 <= n; v += 4) {
+    __m256d o[3];
+    take4(f4 + 4 * v, o);
+    // per-node inverse mass and damping spread over the twelve coordinates: n0 n0 n0 n1 | n1 n1 n2 n2 | n2 n3 n3 n3
+    const __m256d w = _mm256_loadu_pd(inv_m + v), g = _mm256_loadu_pd(gamma + v);
+    const __m256d ws[3] = {_mm256_permute4x64_pd(w, 0x40), _mm256_permute4x64_pd(w, 0xA5), _mm256_permute4x64_pd(w, 0xFE)};
+    const __m256d gs[3] = {_mm256_permute4x64_pd(g, 0x40), _mm256_permute4x64_pd(g, 0xA5), _mm256_permute4x64_pd(g, 0xFE)};
+    for (int k = 0; k < 3; ++k) {
+      const Index i = 3 * v + 4 * k;
+      _mm256_storeu_pd(f + i, o[k]);
+      _mm256_storeu_pd(a + i, _mm256_mul_pd(ws[k], _mm256_sub_pd(o[k], _mm256_mul_pd(gs[k], _mm256_loadu_pd(vel + i)))));
+    }
+  }
+  const Index tail = v;
+  for (; v < n; ++v)
+    for (int c = 0; c < 3; ++c) {
+      const Index i = 3 * v + c;
+      f[i] = f4[4 * v + c];
+      a[i] = inv_m[v] * (f[i] - gamma[v] * vel[i]);
+    }
+  std::fill(f4 + 4 * tail, f4 + 4 * (n + 1), 0.0);  // the tail nodes and the sink
+}
+
+}  // namespace k_avx2
+#pragma GCC pop_options
+
+// ---------------------------------------------------------------- AVX-512, 8 doubles per pack
+#pragma GCC push_options
+#pragma GCC target("avx512f,avx512vl,avx2,fma")
+namespace k_avx512 {
+
+constexpr int W = 8;
+struct P {
+  __m512d v;
+  P() = default;
+  P(__m512d a) : v(a) {}
+  P(double a) : v(_mm512_set1_pd(a)) {}
+};
+inline P operator+(P a, P b) { return _mm512_add_pd(a.v, b.v); }
+inline P operator-(P a, P b) { return _mm512_sub_pd(a.v, b.v); }
+inline P operator*(P a, P b) { return _mm512_mul_pd(a.v, b.v); }
+inline P load(const Real* p) { return _mm512_load_pd(p); }
+inline P fmadd(P a, P b, P c) { return _mm512_fmadd_pd(a.v, b.v, c.v); }
+inline P fmsub(P a, P b, P c) { return _mm512_fmsub_pd(a.v, b.v, c.v); }
+inline P fnmadd(P a, P b, P c) { return _mm512_fnmadd_pd(a.v, b.v, c.v); }
+inline P operator/(P a, P b) { return _mm512_div_pd(a.v, b.v); }
+inline P sqrt(P a) { return _mm512_sqrt_pd(a.v); }
+inline P max(P a, P b) { return _mm512_max_pd(a.v, b.v); }
+inline P select_pos(P c, P a, P b) {
+  return _mm512_mask_blend_pd(_mm512_cmp_pd_mask(c.v, _mm512_setzero_pd(), _CMP_GT_OQ), b.v, a.v);
+}
+struct V3 {
+  P x, y, z;
+};
+// two AoS4 nodes per zmm: elements (0,1), (2,3), (4,5), (6,7)
+PHYSFACE_KERNEL_INLINE __m512d load2(const Real* x4, std::uint32_t a, std::uint32_t b) {
+  return _mm512_insertf64x4(_mm512_zextpd256_pd512(_mm256_load_pd(x4 + a)), _mm256_load_pd(x4 + b), 1);
+}
+struct Nodes {
+  __m512d p[4];
+};
+PHYSFACE_KERNEL_INLINE Nodes load_nodes(const Real* x4, const std::uint32_t* o) {
+  return {{load2(x4, o[0], o[1]), load2(x4, o[2], o[3]), load2(x4, o[4], o[5]), load2(x4, o[6], o[7])}};
+}
+// four pair vectors -> x, y, z packs in element order 0..7
+PHYSFACE_KERNEL_INLINE V3 to_soa(__m512d d01, __m512d d23, __m512d d45, __m512d d67) {
+  const __m512i sel_x = _mm512_set_epi64(13, 9, 12, 8, 5, 1, 4, 0), sel_z = _mm512_set_epi64(15, 11, 14, 10, 7, 3, 6, 2);
+  const __m512d t0 = _mm512_unpacklo_pd(d01, d23), t1 = _mm512_unpackhi_pd(d01, d23);  // x0 x2 z0 z2 x1 x3 z1 z3 | y..
+  const __m512d t2 = _mm512_unpacklo_pd(d45, d67), t3 = _mm512_unpackhi_pd(d45, d67);
+  return {_mm512_permutex2var_pd(t0, sel_x, t2), _mm512_permutex2var_pd(t1, sel_x, t3),
+          _mm512_permutex2var_pd(t0, sel_z, t2)};
+}
+PHYSFACE_KERNEL_INLINE V3 rel(const Real* x4, const std::uint32_t* o, const Nodes& b) {
+  return to_soa(_mm512_sub_pd(load2(x4, o[0], o[1]), b.p[0]), _mm512_sub_pd(load2(x4, o[2], o[3]), b.p[1]),
+                _mm512_sub_pd(load2(x4, o[4], o[5]), b.p[2]), _mm512_sub_pd(load2(x4, o[6], o[7]), b.p[3]));
+}
+PHYSFACE_KERNEL_INLINE void add4(Real* p, __m256d v) { _mm256_store_pd(p, _mm256_add_pd(_mm256_load_pd(p), v)); }
+// adds the two nodes of a pair vector
+PHYSFACE_KERNEL_INLINE void add_pair(Real* f4, __m512d g, std::uint32_t a, std::uint32_t b) {
+  add4(f4 + a, _mm512_castpd512_pd256(g));
+  add4(f4 + b, _mm512_extractf64x4_pd(g, 1));
+}
+PHYSFACE_KERNEL_INLINE void scatter_add(Real* f4, const V3& g, const std::uint32_t* o) {
+  const __m512d z = _mm512_setzero_pd();
+  const __m512i lo = _mm512_set_epi64(11, 10, 3, 2, 9, 8, 1, 0), hi = _mm512_set_epi64(15, 14, 7, 6, 13, 12, 5, 4);
+  const __m512d a = _mm512_unpacklo_pd(g.x.v, g.y.v), b = _mm512_unpackhi_pd(g.x.v, g.y.v);  // x0 y0 x2 y2.. | x1 y1..
+  const __m512d c = _mm512_unpacklo_pd(g.z.v, z), d = _mm512_unpackhi_pd(g.z.v, z);          // z0 0 z2 0.. | z1 0..
+  add_pair(f4, _mm512_permutex2var_pd(a, lo, c), o[0], o[2]);  // x0 y0 z0 0 | x2 y2 z2 0
+  add_pair(f4, _mm512_permutex2var_pd(b, lo, d), o[1], o[3]);
+  add_pair(f4, _mm512_permutex2var_pd(a, hi, c), o[4], o[6]);
+  add_pair(f4, _mm512_permutex2var_pd(b, hi, d), o[5], o[7]);
+}
+
+#include "sim/forces_kernels_internal.h"
+
+struct SpringPack {
+  __m512d d[4];  // pairs of AoS differences: springs (0,1), (2,3), (4,5), (6,7)
+  __m512d s;
+};
+
+template <bool Paper>
+PHYSFACE_KERNEL_INLINE SpringPack spring_pack(const ForceLayout& L, const Real* __restrict x4, Index q) {
+  const std::uint32_t* __restrict oi = L.spring_oi.data() + q;
+  const std::uint32_t* __restrict oj = L.spring_oj.data() + q;
+  SpringPack p;
+  for (int k = 0; k < 4; ++k)
+    p.d[k] = _mm512_sub_pd(load2(x4, oj[2 * k], oj[2 * k + 1]), load2(x4, oi[2 * k], oi[2 * k + 1]));
+  const V3 d = to_soa(p.d[0], p.d[1], p.d[2], p.d[3]);
+  const __m512d len = _mm512_sqrt_pd(dot(d, d).v);
+  const __m512d a = _mm512_load_pd(L.spring_alpha.data() + q), b = _mm512_load_pd(L.spring_beta.data() + q);
+  const __m512d k = _mm512_load_pd(L.spring_knee.data() + q);
+  const __m512d e = _mm512_sub_pd(len, _mm512_load_pd(L.spring_rest.data() + q)), over = _mm512_sub_pd(e, k);
+  const __m512d high = Paper ? _mm512_mul_pd(b, e) : _mm512_fmadd_pd(b, over, _mm512_mul_pd(a, k));
+  const __m512d t =
+      _mm512_mask_blend_pd(_mm512_cmp_pd_mask(over, _mm512_setzero_pd(), _CMP_GT_OQ), _mm512_mul_pd(a, e), high);
+  p.s = _mm512_div_pd(t, _mm512_max_pd(len, _mm512_set1_pd(1e-300)));
+  return p;
+}
+
+// software-pipelined like the AVX2 version
+template <bool Paper>
+void springs(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
+  const std::uint32_t* __restrict oi = L.spring_oi.data();
+  const std::uint32_t* __restrict oj = L.spring_oj.data();
+  const __m512i pair[4] = {_mm512_set_epi64(1, 1, 1, 1, 0, 0, 0, 0), _mm512_set_epi64(3, 3, 3, 3, 2, 2, 2, 2),
+                           _mm512_set_epi64(5, 5, 5, 5, 4, 4, 4, 4), _mm512_set_epi64(7, 7, 7, 7, 6, 6, 6, 6)};
+  const __m512d zero = _mm512_setzero_pd();
+  SpringPack cur = spring_pack<Paper>(L, x4, 0);
+  for (Index q = 0; q < L.spring_slots; q += 8) {
+    const SpringPack next = spring_pack<Paper>(L, x4, q + 8);
+    for (int k = 0; k < 4; ++k) {
+      const __m512d F = _mm512_mul_pd(cur.d[k], _mm512_permutexvar_pd(pair[k], cur.s));
+      add_pair(f4, F, oi[q + 2 * k], oi[q + 2 * k + 1]);
+      add_pair(f4, _mm512_sub_pd(zero, F), oj[q + 2 * k], oj[q + 2 * k + 1]);
+    }
+    cur = next;
+  }
+}
+
+}  // namespace k_avx512
+#pragma GCC pop_options
+
+// ---------------------------------------------------------------- dispatch
+struct Kernels {
+  void (*springs_continuous)(const ForceLayout&, const Real*, Real*);
+  void (*springs_paper)(const ForceLayout&, const Real*, Real*);
+  void (*cells[2][4])(const ForceLayout&, const Real*, Real*);  // [paper][parts: 1 springs, 2 volume, 3 both]
+  void (*tets)(const ForceLayout&, const Real*, Real*);
+  void (*prisms)(const ForceLayout&, const Real*, Real*);
+  void (*copy_in)(const Real*, Real*, Index);
+  void (*drives)(const std::vector<DriveNode>&, const Real*, const Real*, Real*);
+  void (*copy_out)(Real*, Real*, Index, bool);
+  void (*accel_out)(const Real*, const Real*, Real*, const Real*, Real*, Real*, Index);
+};
+
+// the same kernel set from each instruction-set namespace; the AVX-512 set reuses the AVX2 copy,
+// drive and output passes (they are memory-bound, wider vectors gain nothing there)
+#define PHYSFACE_KERNEL_SET(ns, io)                                                                \
+  {ns::springs<false>, ns::springs<true>,                                                          \
+   {{nullptr, ns::cell_kernel<false, 1>, ns::cell_kernel<false, 2>, ns::cell_kernel<false, 3>},    \
+    {nullptr, ns::cell_kernel<true, 1>, ns::cell_kernel<true, 2>, ns::cell_kernel<true, 3>}},      \
+   ns::tet_kernel, ns::prism_kernel, io::copy_in, io::drives, io::copy_out, io::accel_out}
+constexpr Kernels kKernels[3] = {PHYSFACE_KERNEL_SET(k_scalar, k_scalar), PHYSFACE_KERNEL_SET(k_avx2, k_avx2),
+                                 PHYSFACE_KERNEL_SET(k_avx512, k_avx2)};
+#undef PHYSFACE_KERNEL_SET
+
+detail::ForceIsa detect_isa() {
+  __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512vl")) return detail::ForceIsa::avx512;
+  if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) return detail::ForceIsa::avx2;
+  return detail::ForceIsa::scalar;
+}
+
+std::atomic<int>& isa_slot() {
+  static std::atomic<int> slot{static_cast<int>(detect_isa())};
+  return slot;
+}
+
+const Kernels& kernels() { return kKernels[isa_slot().load(std::memory_order_relaxed)]; }
+
+// the buffers normally come from make_force_buffers(model); anything smaller is grown once
+void fit(ForceBuffers& b, Index n_nodes) {
+  const auto size = static_cast<std::size_t>(4 * (n_nodes + 1));
+  if (b.x4.size() < size) b.x4.assign(size, 0.0);
+  if (b.f4.size() < size) b.f4.assign(size, 0.0);
+}
+
+void run_springs(const Kernels& k, const FaceModel& m, const Real* x4, Real* f4) {
+  if (m.force_layout.spring_slots > 0)
+    (m.spring_law == SpringLaw::paper ? k.springs_paper : k.springs_continuous)(m.force_layout, x4, f4);
+}
+
+void run_volumes(const Kernels& k, const FaceModel& m, const Real* x4, Real* f4) {
+  if (m.force_layout.tet_slots > 0) k.tets(m.force_layout, x4, f4);
+  if (m.force_layout.prism_slots > 0) k.prisms(m.force_layout, x4, f4);
+}
+
+// parts: 1 springs, 2 volume terms, 3 both
+void run_cells(const Kernels& k, const FaceModel& m, int parts, const Real* x4, Real* f4) {
+  if (m.force_layout.cell_slots > 0) k.cells[m.spring_law == SpringLaw::paper][parts](m.force_layout, x4, f4);
+}
+
+// all static forces of eq. 4 into f4 (gravity first, then springs, volumes, drives)
+void static_forces_f4(const FaceModel& m, const Kernels& k, const Real* x, const Real* drive_target,
+                      ForceBuffers& b) {
+  const Index n = m.n_nodes;
+  Real* __restrict f4 = b.f4.data();
+  const Real* __restrict x4 = b.x4.data();
+  k.copy_in(x, b.x4.data(), n);
+  if (m.has_gravity) {
+    for (Index v = 0; v < n; ++v) {
+      const Real mass = m.node_mass[v];
+      f4[4 * v] = mass * m.gravity.x(), f4[4 * v + 1] = mass * m.gravity.y(), f4[4 * v + 2] = mass * m.gravity.z();
+      f4[4 * v + 3] = 0;
+    }
+  }  // else f4 is already zero
+  run_cells(k, m, 3, x4, f4);
+  run_springs(k, m, x4, f4);
+  run_volumes(k, m, x4, f4);
+  if (m.has_drives()) k.drives(m.drives, drive_target, x4, f4);
+}
+
+}  // namespace
+
+namespace detail {
+
+ForceIsa best_force_isa() {
+  static const ForceIsa best = detect_isa();
+  return best;
+}
+ForceIsa active_force_isa() { return static_cast<ForceIsa>(isa_slot().load(std::memory_order_relaxed)); }
+ForceIsa set_force_isa(ForceIsa isa) {
+  const ForceIsa use = static_cast<int>(isa) <= static_cast<int>(best_force_isa()) ? isa : best_force_isa();
+  isa_slot().store(static_cast<int>(use), std::memory_order_relaxed);
+  return use;
+}
+const char* force_isa_name(ForceIsa isa) {
+  switch (isa) {
+    case ForceIsa::scalar: return "scalar";
+    case ForceIsa::avx2: return "avx2";
+    case ForceIsa::avx512: return "avx512";
+  }
+  return "?";
+}
+
+}  // namespace detail
+
+// =====================================================================================================
+// Public force functions
+// =====================================================================================================
+
+void add_spring_forces_fast(const FaceModel& model, const Real* x, Real* f, ForceBuffers& b) {
+  if (!model.force_layout.matches(model)) return add_spring_forces(model, x, f);
+  const Kernels& k = kernels();
+  fit(b, model.n_nodes);
+  k.copy_in(x, b.x4.data(), model.n_nodes);
+  run_cells(k, model, 1, b.x4.data(), b.f4.data());
+  run_springs(k, model, b.x4.data(), b.f4.data());
+  k.copy_out(b.f4.data(), f, model.n_nodes, true);
+}
+
+void add_volume_forces_fast(const FaceModel& model, const Real* x, Real* f, ForceBuffers& b) {
+  if (!model.force_layout.matches(model)) return add_volume_forces(model, x, f);
+  const Kernels& k = kernels();
+  fit(b, model.n_nodes);
+  k.copy_in(x, b.x4.data(), model.n_nodes);
+  run_cells(k, model, 2, b.x4.data(), b.f4.data());
+  run_volumes(k, model, b.x4.data(), b.f4.data());
+  k.copy_out(b.f4.data(), f, model.n_nodes, true);
 }
 
 Real element_volume(const VolumeElement& e, const Real* x) {
@@ -139,6 +884,14 @@ void add_drive_forces(const FaceModel& model, const Real* x, const Real* target,
 }
 
 void static_forces(const FaceModel& model, const Real* x, const Real* drive_target, Real* f, ForceBuffers& buffers) {
+  if (model.force_layout.matches(model)) {
+    const Kernels& k = kernels();
+    fit(buffers, model.n_nodes);
+    static_forces_f4(model, k, x, drive_target, buffers);
+    k.copy_out(buffers.f4.data(), f, model.n_nodes, false);
+    return;
+  }
+  // hand-built model without a layout: the plain loops
   const Index n3 = 3 * model.n_nodes;
   if (model.has_gravity) {
     for (Index n = 0; n < model.n_nodes; ++n) {
@@ -150,13 +903,21 @@ void static_forces(const FaceModel& model, const Real* x, const Real* drive_targ
   } else {
     for (Index k = 0; k < n3; ++k) f[k] = 0;
   }
-  add_spring_forces_fast(model, x, f, buffers);
+  add_spring_forces(model, x, f);
   if (model.has_volume()) add_volume_forces(model, x, f);
   if (model.has_drives()) add_drive_forces(model, x, drive_target, f);
 }
 
 void eval_acceleration(const FaceModel& model, const Real* x, const Real* v, const Real* drive_target, Real* f,
                        ForceBuffers& buffers, Real* a) {
+  if (model.force_layout.matches(model)) {
+    // static forces into f4, then f and a in one pass
+    const Kernels& k = kernels();
+    fit(buffers, model.n_nodes);
+    static_forces_f4(model, k, x, drive_target, buffers);
+    k.accel_out(model.node_inv_mass.data(), model.node_damping.data(), buffers.f4.data(), v, f, a, model.n_nodes);
+    return;
+  }
   static_forces(model, x, drive_target, f, buffers);
   // a_i = (f_i - gamma_i v_i) / m_i; fixed nodes have inv_mass 0 and stay still
   const Real* __restrict inv_m = model.node_inv_mass.data();

@@ -8,20 +8,74 @@
 //   Nodes load_nodes(x4, o)          the W nodes at offsets o[0..W) of an AoS4 buffer, as loaded
 //   V3 rel(x4, o, const Nodes& base) x4[o[k]] - base[k] for the W elements, transposed to SoA
 //   void scatter_add(f4, g, o)       f4[o[k]] += g[k] (W AoS4 updates, in element order)
+//   P sqrt(P), P operator/(P, P), P max(P, P), P select_pos(c, a, b)   (c > 0 ? a : b per lane)
+//   P fnmadd(a, b, c)                c - a * b
 // so the element math below is written once and compiled for AVX-512, AVX2 and plain scalar code.
+// Helpers are PHYSFACE_KERNEL_INLINE (always_inline): left to itself g++ calls the larger ones and
+// passes the packs through memory.
 
-inline V3 operator+(const V3& a, const V3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
-inline V3 operator-(const V3& a, const V3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
-inline V3 operator-(const V3& a) { return {P(0.0) - a.x, P(0.0) - a.y, P(0.0) - a.z}; }
-inline V3 operator*(P s, const V3& a) { return {s * a.x, s * a.y, s * a.z}; }
-inline V3 cross(const V3& a, const V3& b) {
+PHYSFACE_KERNEL_INLINE V3 operator+(const V3& a, const V3& b) { return {a.x + b.x, a.y + b.y, a.z + b.z}; }
+PHYSFACE_KERNEL_INLINE V3 operator-(const V3& a, const V3& b) { return {a.x - b.x, a.y - b.y, a.z - b.z}; }
+PHYSFACE_KERNEL_INLINE V3 operator-(const V3& a) { return {P(0.0) - a.x, P(0.0) - a.y, P(0.0) - a.z}; }
+PHYSFACE_KERNEL_INLINE V3 operator*(P s, const V3& a) { return {s * a.x, s * a.y, s * a.z}; }
+PHYSFACE_KERNEL_INLINE V3 cross(const V3& a, const V3& b) {
   return {fmsub(a.y, b.z, a.z * b.y), fmsub(a.z, b.x, a.x * b.z), fmsub(a.x, b.y, a.y * b.x)};
 }
-inline P dot(const V3& a, const V3& b) { return fmadd(a.z, b.z, fmadd(a.y, b.y, a.x * b.x)); }
+PHYSFACE_KERNEL_INLINE P dot(const V3& a, const V3& b) { return fmadd(a.z, b.z, fmadd(a.y, b.y, a.x * b.x)); }
+PHYSFACE_KERNEL_INLINE V3 fmadd(P s, const V3& a, const V3& b) { return {fmadd(s, a.x, b.x), fmadd(s, a.y, b.y), fmadd(s, a.z, b.z)}; }
+PHYSFACE_KERNEL_INLINE V3 fnmadd(P s, const V3& a, const V3& b) {
+  return {fnmadd(s, a.x, b.x), fnmadd(s, a.y, b.y), fnmadd(s, a.z, b.z)};
+}
 
-// Tetrahedra (a, b, c, d). With e = (b-a, c-a, d-a): 6V = e_b . (e_c x e_d) and grad(6V) for b, c, d
-// are the three cross products; a gets minus their sum. The force on node n is
+// Tetrahedron (a, b, c, d) with e = (b-a, c-a, d-a): returns 6V = e_b . (e_c x e_d); the gradients
+// of 6V for b, c, d are the three cross products (a gets minus their sum). The force on node n is
 // -k/|V0| (V - V0) dV/dx_n = scale * (6V - 6V0) * grad_n(6V), scale = -k / (36 |V0|).
+PHYSFACE_KERNEL_INLINE P tet_grad(const V3& ab, const V3& ac, const V3& ad, V3& gb, V3& gc, V3& gd) {
+  gb = cross(ac, ad), gc = cross(ad, ab), gd = cross(ab, ac);
+  return dot(ab, gb);
+}
+
+// Prism (p0 p1 p2 | p3 p4 p5) as in volume::prism: the polyhedron bounded by the two triangles and
+// the three side quads fanned from their centroids. Relative to p0 (P0 = 0), each quad
+// (q0 q1 q2 q3) adds m.A to 6V, m its centroid and A = (q2 - q0) x (q3 - q1) its vector area, and
+// grad(6V) gains A/4 - d13 x m at q0, A/4 + d02 x m at q1, A/4 + d13 x m at q2 and A/4 - d02 x m
+// at q3 (d02 = q2 - q0, d13 = q3 - q1). The bottom triangle (3 5 4) adds P3.(P5 x P4) and the
+// gradients P5 x P4, P3 x P5, P4 x P3 at nodes 3, 4, 5; the top triangle adds nothing with P0 = 0.
+// Node 0's gradient is minus the sum of the others (translation invariance). Returns 6V and the
+// gradients of 6V at nodes 1..5: twelve cross products and no per-face temporaries.
+PHYSFACE_KERNEL_INLINE P prism_grad(const V3& P1, const V3& P2, const V3& P3, const V3& P4, const V3& P5, V3* g) {
+  const P quarter(0.25);
+  // quad (1 0 3 4): d02 = P3 - P1, d13 = P4
+  const V3 m1 = quarter * ((P1 + P3) + P4), d1 = P3 - P1;
+  const V3 A1 = cross(d1, P4), u1 = cross(P4, m1), w1 = cross(d1, m1);
+  // quad (2 1 4 5): d02 = P4 - P2, d13 = P5 - P1
+  const V3 m2 = quarter * ((P1 + P2) + (P4 + P5)), d02 = P4 - P2, d13 = P5 - P1;
+  const V3 A2 = cross(d02, d13), u2 = cross(d13, m2), w2 = cross(d02, m2);
+  // quad (0 2 5 3): d02 = P5, d13 = P3 - P2
+  const V3 m3 = quarter * ((P2 + P5) + P3), d3 = P3 - P2;
+  const V3 A3 = cross(P5, d3), u3 = cross(d3, m3), w3 = cross(P5, m3);
+  // bottom triangle (3 5 4)
+  const V3 b3 = cross(P5, P4);
+  const V3 A12 = A1 + A2, A23 = A2 + A3;
+  g[0] = fmadd(quarter, A12, w2 - u1);                                  // node 1: quads 1, 2
+  g[1] = fmadd(quarter, A23, w3 - u2);                                  // node 2: quads 2, 3
+  g[2] = fmadd(quarter, A1 + A3, (u1 - w3) + b3);                       // node 3: quads 1, 3
+  g[3] = fmadd(quarter, A12, (u2 - w1) + cross(P3, P5));                // node 4: quads 1, 2
+  g[4] = fmadd(quarter, A23, (u3 - w2) + cross(P4, P3));                // node 5: quads 2, 3
+  return (dot(m1, A1) + dot(m2, A2)) + (dot(m3, A3) + dot(P3, b3));
+}
+
+// Spring force factor s = tension / length for W springs with vectors r (first end to second):
+// the first end feels +s r, the second -s r (eq. 1, 3). Coincident ends have r = 0, so the huge
+// quotient still gives a zero force, as in the reference.
+template <bool Paper>
+PHYSFACE_KERNEL_INLINE P spring_factor(const V3& r, P rest, P alpha, P beta, P knee) {
+  const P len = sqrt(dot(r, r));
+  const P e = len - rest, over = e - knee;
+  const P high = Paper ? beta * e : fmadd(beta, over, alpha * knee);
+  return select_pos(over, high, alpha * e) / max(len, P(1e-300));
+}
+
 inline void tet_kernel(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
   const Index n = L.tet_slots;
   const std::uint32_t* o = L.tet_o.data();
@@ -29,8 +83,9 @@ inline void tet_kernel(const ForceLayout& L, const Real* __restrict x4, Real* __
     const std::uint32_t *o0 = o + e, *o1 = o + n + e, *o2 = o + 2 * n + e, *o3 = o + 3 * n + e;
     const Nodes a = load_nodes(x4, o0);
     const V3 ab = rel(x4, o1, a), ac = rel(x4, o2, a), ad = rel(x4, o3, a);
-    const V3 gb = cross(ac, ad), gc = cross(ad, ab), gd = cross(ab, ac);
-    const P s = load(L.tet_scale.data() + e) * (dot(ab, gb) - load(L.tet_rest6.data() + e));
+    V3 gb, gc, gd;
+    const P v6 = tet_grad(ab, ac, ad, gb, gc, gd);
+    const P s = load(L.tet_scale.data() + e) * (v6 - load(L.tet_rest6.data() + e));
     const V3 fb = s * gb, fc = s * gc, fd = s * gd;
     scatter_add(f4, -((fb + fc) + fd), o0);
     scatter_add(f4, fb, o1);
@@ -39,35 +94,97 @@ inline void tet_kernel(const ForceLayout& L, const Real* __restrict x4, Real* __
   }
 }
 
-// Prisms (a0 a1 a2 b0 b1 b2) = tetrahedra (a0 a1 a2 b0) + (a1 a2 b0 b1) + (a2 b0 b1 b2), as in
-// element_volume, but summed in closed form. With A1 = a1 - a0, A2, B0, B1, B2 likewise,
-// D = A2 - B0 and E = B2 - A1:
-//   6V = A1.(D x B1) + A2.(B0 x B2) - D.(B1 x B2)
-//   grad_a1 = D x B1, grad_a2 = E x B1 + B0 x B2, grad_b1 = D x E, grad_b2 = A2 x B0 - D x B1,
-//   -grad_a0 = A2 x B0 + B0 x A1 + A1 x A2 (only the first tetrahedron holds a0), and grad_b0
-//   follows from translation invariance (the six gradients sum to zero).
-// Eight cross products instead of nine plus the per-tetrahedron bookkeeping.
 inline void prism_kernel(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
   const Index n = L.prism_slots;
   const std::uint32_t* o = L.prism_o.data();
   for (Index e = 0; e < n; e += W) {
-    const std::uint32_t *o0 = o + e, *o1 = o + n + e, *o2 = o + 2 * n + e;
-    const std::uint32_t *o3 = o + 3 * n + e, *o4 = o + 4 * n + e, *o5 = o + 5 * n + e;
-    const Nodes a0 = load_nodes(x4, o0);
-    const V3 A1 = rel(x4, o1, a0), A2 = rel(x4, o2, a0), B0 = rel(x4, o3, a0);
-    const V3 B1 = rel(x4, o4, a0), B2 = rel(x4, o5, a0);
-    const V3 D = A2 - B0, E = B2 - A1;
-    const V3 X = cross(D, B1), Y = cross(A2, B0), U = cross(B0, B2);
-    const V3 g_a1 = X, g_a2 = cross(E, B1) + U, g_b1 = cross(D, E), g_b2 = Y - X;
-    const V3 minus_g_a0 = Y + (cross(B0, A1) + cross(A1, A2));
-    const V3 g_b0 = minus_g_a0 - ((g_a1 + g_a2) + (g_b1 + g_b2));
-    const P v6 = (dot(A1, X) + dot(A2, U)) - dot(D, cross(B1, B2));
+    const std::uint32_t* on[6];
+    for (int a = 0; a < 6; ++a) on[a] = o + a * n + e;
+    const Nodes base = load_nodes(x4, on[0]);
+    V3 g[5];
+    const P v6 = prism_grad(rel(x4, on[1], base), rel(x4, on[2], base), rel(x4, on[3], base),
+                            rel(x4, on[4], base), rel(x4, on[5], base), g);
     const P s = load(L.prism_scale.data() + e) * (v6 - load(L.prism_rest6.data() + e));
-    scatter_add(f4, -(s * minus_g_a0), o0);
-    scatter_add(f4, s * g_a1, o1);
-    scatter_add(f4, s * g_a2, o2);
-    scatter_add(f4, s * g_b0, o3);
-    scatter_add(f4, s * g_b1, o4);
-    scatter_add(f4, s * g_b2, o5);
+    V3 sum = s * g[0];
+    scatter_add(f4, sum, on[1]);
+    for (int a = 1; a < 5; ++a) {
+      const V3 fa = s * g[a];
+      sum = sum + fa;
+      scatter_add(f4, fa, on[a + 1]);
+    }
+    scatter_add(f4, -sum, on[0]);
+  }
+}
+
+// Spring of a cell from d to the node at d + r (parameters at q, q + n, ...): d feels +s r, the
+// other end -s r, added into fd and fx.
+template <bool Paper>
+PHYSFACE_KERNEL_INLINE void cell_spring(const Real* __restrict q, Index n, const V3& r, V3& fd, V3& fx) {
+  const P s = spring_factor<Paper>(r, load(q), load(q + n), load(q + 2 * n), load(q + 3 * n));
+  fd = fmadd(s, r, fd);
+  fx = fnmadd(s, r, fx);
+}
+
+// Cells of the trilayer lattice: a tetrahedron (a, b, c, d), the prism (a, b, c, fa, fb, fc) under
+// the same triangle, the six springs d-a, d-b, d-c, d-fa, d-fb, d-fc and up to three springs
+// along the triangle's edges a-b, b-c, c-a. Their seven nodes are gathered and scattered once
+// instead of up to 40 times. Node a's force is minus the sum of the others
+// (springs and volume terms are translation invariant). The order below keeps few packs live
+// (b and c are scattered as soon as they are complete). Parts: 1 springs, 2 volume terms, 3 both.
+template <bool Paper, int Parts>
+inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
+  constexpr bool kSprings = (Parts & 1) != 0, kVolume = (Parts & 2) != 0;
+  const Index n = L.cell_slots;
+  const std::uint32_t* o = L.cell_o.data();
+  const Real* sp = L.cell_spring.data();  // [(spring * 4 + param) * n + cell]: rest, alpha, beta, knee
+  for (Index e = 0; e < n; e += W) {
+    const std::uint32_t *oa = o + e, *ob = o + n + e, *oc = o + 2 * n + e, *od = o + 3 * n + e;
+    const std::uint32_t *o4 = o + 4 * n + e, *o5 = o + 5 * n + e, *o6 = o + 6 * n + e;
+    const Real* q = sp + e;
+    const Nodes base = load_nodes(x4, oa);
+    const V3 Rb = rel(x4, ob, base), Rc = rel(x4, oc, base), Rd = rel(x4, od, base);
+    const V3 zero{P(0.0), P(0.0), P(0.0)};
+    V3 fb = zero, fc = zero, fd = zero, sum = zero;
+    if constexpr (kVolume) {  // tetrahedron (a, b, c, d)
+      V3 gb, gc, gd;
+      const P v6 = tet_grad(Rb, Rc, Rd, gb, gc, gd);
+      const P s = load(L.cell_tet_scale.data() + e) * (v6 - load(L.cell_tet_rest6.data() + e));
+      fb = s * gb, fc = s * gc, fd = s * gd;
+    }
+    if constexpr (kSprings) {  // d-a, d-b, d-c (a's share comes from the sum at the end)
+      const P s = spring_factor<Paper>(Rd, load(q), load(q + n), load(q + 2 * n), load(q + 3 * n));
+      fd = fnmadd(s, Rd, fd);  // r = a - d = -Rd
+      cell_spring<Paper>(q + 4 * n, n, Rb - Rd, fd, fb);
+      cell_spring<Paper>(q + 8 * n, n, Rc - Rd, fd, fc);
+      // the triangle's edges a-b, b-c, c-a (slots of edges another cell holds are inert)
+      const Real* qe = q + 24 * n;
+      const P sab = spring_factor<Paper>(Rb, load(qe), load(qe + n), load(qe + 2 * n), load(qe + 3 * n));
+      fb = fnmadd(sab, Rb, fb);
+      cell_spring<Paper>(qe + 4 * n, n, Rc - Rb, fb, fc);
+      const P sca = spring_factor<Paper>(Rc, load(qe + 8 * n), load(qe + 9 * n), load(qe + 10 * n), load(qe + 11 * n));
+      fc = fnmadd(sca, Rc, fc);  // r = a - c = -Rc
+    }
+    const V3 R4 = rel(x4, o4, base), R5 = rel(x4, o5, base), R6 = rel(x4, o6, base);
+    V3 f4v = zero, f5 = zero, f6 = zero;
+    if constexpr (kVolume) {  // prism (a, b, c, fa, fb, fc)
+      V3 g[5];
+      const P v6 = prism_grad(Rb, Rc, R4, R5, R6, g);
+      const P s = load(L.cell_prism_scale.data() + e) * (v6 - load(L.cell_prism_rest6.data() + e));
+      fb = fmadd(s, g[0], fb), fc = fmadd(s, g[1], fc);
+      f4v = s * g[2], f5 = s * g[3], f6 = s * g[4];
+    }
+    scatter_add(f4, fb, ob);
+    scatter_add(f4, fc, oc);
+    sum = fb + fc;
+    if constexpr (kSprings) {  // d-fa, d-fb, d-fc
+      cell_spring<Paper>(q + 12 * n, n, R4 - Rd, fd, f4v);
+      cell_spring<Paper>(q + 16 * n, n, R5 - Rd, fd, f5);
+      cell_spring<Paper>(q + 20 * n, n, R6 - Rd, fd, f6);
+    }
+    scatter_add(f4, fd, od);
+    scatter_add(f4, f4v, o4);
+    scatter_add(f4, f5, o5);
+    scatter_add(f4, f6, o6);
+    scatter_add(f4, -((sum + fd) + ((f4v + f5) + f6)), oa);
   }
 }

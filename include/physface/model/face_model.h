@@ -79,11 +79,22 @@ struct FaceModel;
 struct ForceLayout {
   static constexpr Index kBlock = 8;
   Index n_nodes = -1, n_springs = -1, n_volumes = -1;  // model counts this layout was built for
-  // springs, ordered so that no node repeats within a short window (independent scatter updates)
+  // springs, ordered so that no node repeats within a short window (independent scatter updates);
+  // the arrays hold kBlock more inert slots than spring_slots (read ahead by the pipelined loops)
   Index spring_slots = 0;
   AlignedVector<std::uint32_t> spring_oi, spring_oj;
   AlignedVector<Real> spring_rest, spring_alpha, spring_beta, spring_knee;
-  // volume elements by kind; node slot a of element e at [a * slots + e]
+  // cells of the trilayer lattice, gathered once for seven nodes (a b c d fa fb fc): the
+  // tetrahedron (a b c d), the prism (a b c fa fb fc), the springs d-a d-b d-c d-fa d-fb d-fc and
+  // the springs a-b b-c c-a along the triangle if no earlier cell took them (else inert slots);
+  // node slot a of cell e at [a * cell_slots + e], spring parameters (rest, alpha, beta, knee) of
+  // spring k (0..8 in that order) at [(4 k + p) * cell_slots + e]. Springs and elements in cells
+  // are not listed below.
+  Index cell_slots = 0;
+  AlignedVector<std::uint32_t> cell_o;
+  AlignedVector<Real> cell_spring;
+  AlignedVector<Real> cell_tet_scale, cell_tet_rest6, cell_prism_scale, cell_prism_rest6;
+  // the other volume elements by kind; node slot a of element e at [a * slots + e]
   Index tet_slots = 0, prism_slots = 0;
   AlignedVector<std::uint32_t> tet_o, prism_o;
   AlignedVector<Real> tet_scale, tet_rest6;      // -k / (36 |V0|), 6 V0 (forces from 6V and grad 6V)

@@ -17,7 +17,7 @@ inline Real biphasic_tension(Real e, Real alpha, Real beta, Real knee, SpringLaw
 /// the layout the SIMD kernels in forces.cpp gather from and scatter into (see ForceLayout).
 struct ForceBuffers {
   AlignedVector<Real> x4;  // 4 * (n_nodes + 1) positions copied from x
-  AlignedVector<Real> f4;  // 4 * (n_nodes + 1) force accumulator
+  AlignedVector<Real> f4;  // 4 * (n_nodes + 1) force accumulator; all zero between calls
 };
 ForceBuffers make_force_buffers(const FaceModel& model);
 

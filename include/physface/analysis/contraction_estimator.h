@@ -1,0 +1,196 @@
+#pragma once
+// Muscle contractions from tracked feature contours (T&W90 §6.5), two ways:
+//
+// - RuleEstimator: the paper's automatic procedure. Zygomaticus major L/R from the upper-lip
+//   contour's end points (the mouth corners), levator labii superioris alaeque nasi L/R from the
+//   uppermost points of the nasolabial contours, frontalis inner/major/outer L/R from the innermost,
+//   centre and outermost brow points, jaw rotation from the average position of the chin boss, all
+//   relative to a head frame from the hairline; the first (relaxed) frame calibrates. The lengths
+//   are converted to contractions with the model's own response of the same points (calibration
+//   against the model, as the paper calibrates rest lengths against the model's).
+// - ModelEstimator (beyond the paper): every contraction, the jaw and the head pose at once by
+//   bounded least squares, so that the model's projected feature outlines match the tracked
+//   contours (point-to-curve distances), with the model's response to each muscle precomputed.
+//
+// Both work in image pixels on a FeatureResponse, which the app layer builds by settling the model
+// (src/app/analysis_model.cpp); this module knows nothing of the renderer or the simulation.
+#include <string>
+#include <vector>
+
+#include "physface/analysis/feature_tracker.h"
+#include "physface/analysis/synthetic.h"
+
+namespace physface {
+
+/// One unknown: a muscle contraction (0..1) or the jaw angle (degrees).
+struct EstimatorParameter {
+  std::string name;   // muscle name, or "jaw_deg"
+  Real lower = 0;
+  Real upper = 1;
+  bool is_jaw = false;
+};
+
+/// The model's projected outline of one feature and how it moves: point j of the outline is at
+/// rest.col(j) + sum_p (linear[p].col(j) c_p + quadratic[p].col(j) c_p^2) (pixels; c_p in the
+/// parameter's units). The quadratic term is fitted through two settled levels per parameter.
+struct ResponseContour {
+  std::string name;
+  bool closed = true;
+  Matrix2X rest;                     // (2 x K)
+  std::vector<Matrix2X> linear;      // per parameter (2 x K)
+  std::vector<Matrix2X> quadratic;   // per parameter (2 x K)
+};
+
+struct FeatureResponse {
+  std::vector<EstimatorParameter> params;
+  std::vector<ResponseContour> contours;
+  int width = 0, height = 0;     // the image the outlines are projected into
+  Eigen::Vector2d head_centre = Eigen::Vector2d::Zero();  // head rotation centre (pixels)
+
+  Index find_param(const std::string& name) const;
+  const ResponseContour* find_contour(const std::string& name) const;
+  /// The predicted outline of contour k for parameter values c (size params).
+  Matrix2X predict(std::size_t k, const std::vector<Real>& c) const;
+  /// False (with the reason) if sizes disagree or a value is not finite.
+  bool is_valid(std::string* why) const;
+};
+
+/// Builds a ResponseContour's linear and quadratic terms from the outline at rest and at two
+/// levels c1 < c2 of one parameter: d(c) = a c + b c^2 through d(c1) = d1, d(c2) = d2.
+void fit_quadratic_response(const Matrix2X& rest, const Matrix2X& at_c1, const Matrix2X& at_c2, Real c1, Real c2,
+                            Matrix2X* linear, Matrix2X* quadratic);
+
+/// An estimate for one frame.
+struct ContractionEstimate {
+  std::vector<Real> values;       // per FeatureResponse::params
+  HeadPose head;                  // head motion relative to the calibration frame
+  Real rms_residual = 0;          // pixels (model estimator: point-to-curve; rules: fitted feature points)
+  int iterations = 0;
+  Status status;
+};
+
+/// Minimises |A x - b|^2 / 2 + sum_i lambda_i x_i^2 / 2 + sum_i mu_i x_i subject to
+/// lower <= x <= upper (use +-infinity for unbounded components) by a projected Newton method with
+/// an active set; x is the start and the result. `mu` (optional) is a linear term: with x >= 0 it is
+/// an L1 penalty. A small dense problem (tens of unknowns). Returns the iterations used.
+int bounded_least_squares(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, const Eigen::VectorXd& lambda,
+                          const Eigen::VectorXd& lower, const Eigen::VectorXd& upper, Eigen::VectorXd* x,
+                          const Eigen::VectorXd* mu = nullptr);
+
+/// Options of both estimators.
+struct EstimatorOptions {
+  int gauss_newton_iterations = 4;   // model estimator: outer iterations (new closest points each)
+  Real ridge = 1e-3;                 // model estimator: lambda per parameter, relative to its range^2
+                                     // and the mean diagonal of the normal matrix
+  Real max_match_distance = 6.0;     // px: outline points farther than this from the tracked curve are dropped
+  /// model estimator: Huber weights on the point-to-curve residuals beyond this many pixels
+  /// (contour corners that the snake's rigidity rounds off); 0 = plain least squares
+  Real huber_px = 0.3;
+  /// model estimator: outline points where the model outline turns sharply (over +-3 px, at rest or
+  /// as currently predicted) get the weight 1 / (1 + (turn / corner_deg)^2): the snake's rigidity
+  /// cuts such corners (the mouth corners) by an amount that changes with the expression.
+  /// 0 = equal weights.
+  Real corner_deg = 30.0;
+  /// model estimator: an L1 (sparsity) weight on every contraction, as a fraction of its range: a
+  /// muscle whose evidence is below about this much stays at 0. 0 = none.
+  Real sparsity = 0.0;
+  bool estimate_head_rotation = true;
+  /// Register the model's outlines to the first frame by a similarity transform (real footage,
+  /// a different face or camera). Off when the camera of a synthetic sequence is known exactly.
+  bool register_first_frame = false;
+  /// Rules: hairline points whose model displacement stays below this (px, any parameter at its
+  /// full range) define the head frame; the forehead top moves with the frontalis in the model.
+  Real stable_hairline_px = 0.6;
+  bool is_valid(std::string* why) const;
+};
+
+/// A 2-D similarity p' = s R p + t (R a rotation by angle), used to register the model to frame 0.
+struct Similarity2 {
+  Real scale = 1, angle = 0;
+  Eigen::Vector2d t = Eigen::Vector2d::Zero();
+  Eigen::Vector2d apply(const Eigen::Vector2d& p) const;
+  Eigen::Matrix2d linear() const;
+};
+
+/// Closest point of polyline `poly` (2 x m, closed or open) to p: the point, the unit normal there,
+/// and whether it lies strictly inside a segment span (false at the open ends).
+struct CurveMatch {
+  Eigen::Vector2d point = Eigen::Vector2d::Zero();
+  Eigen::Vector2d normal = Eigen::Vector2d::Zero();
+  Real distance = 0;
+  bool interior = false;
+};
+CurveMatch closest_on_polyline(const Matrix2X& poly, bool closed, const Eigen::Vector2d& p);
+
+/// The model-based estimator (beyond the paper).
+class ModelEstimator {
+ public:
+  ModelEstimator(const FeatureResponse& response, const EstimatorOptions& options);
+  /// Frame 0 (relaxed): registers (optionally) and stores the point-to-curve offsets at rest.
+  Status calibrate(const std::vector<FeatureContour>& contours);
+  /// Later frames: the bounded least-squares fit, warm-started from the previous frame.
+  /// `correction` (optional, one 2 x K block per response contour, model pixels) is added to the
+  /// predicted outlines: the defect between the settled model at a previous estimate and the
+  /// response model there, which removes the superposition error of the precomputed response
+  /// (the app layer settles the model at the estimate and calls again; docs/analysis.md).
+  ContractionEstimate estimate(const std::vector<FeatureContour>& contours,
+                               const std::vector<Matrix2X>* correction = nullptr);
+  /// The response as registered to the first frame.
+  const FeatureResponse& response() const { return response_; }
+  const Similarity2& registration() const { return registration_; }
+
+ private:
+  FeatureResponse response_;  // registered copy
+  EstimatorOptions options_;
+  std::vector<std::vector<Real>> offset_;  // per contour, per point: signed distance at calibration
+  std::vector<std::vector<Real>> weight_;  // per contour, per point: corner weight
+  std::vector<Index> tracked_index_;       // per response contour: index in the tracked set (-1: absent)
+  std::vector<std::string> tracked_names_;
+  Eigen::VectorXd x_;                      // params then tx, ty, roll (rad)
+  Similarity2 registration_;
+  bool calibrated_ = false;
+};
+
+/// The paper's rule-based estimator (§6.5), calibrated against the model.
+class RuleEstimator {
+ public:
+  RuleEstimator(const FeatureResponse& response, const EstimatorOptions& options);
+  Status calibrate(const std::vector<FeatureContour>& contours);
+  ContractionEstimate estimate(const std::vector<FeatureContour>& contours);
+  /// The parameters the rules estimate (others stay 0): names.
+  std::vector<std::string> estimated() const;
+
+  /// A named feature point of a contour (T&W90 §6.5's "endpoints", "uppermost", "innermost", ...).
+  enum class Point { left_end, right_end, top, inner, centre, outer, average };
+  /// The point of a contour (2 x m). `midline_x` tells inner from outer for the brows.
+  static Eigen::Vector2d feature_point(const Matrix2X& contour, bool closed, Point which, Real midline_x);
+
+ private:
+  struct Rule {
+    std::string contour;
+    Point point;
+    Index param;  // index in the response's params
+  };
+  struct Group {  // muscles solved together from their points (one brow, the mouth corners, ...)
+    std::vector<std::size_t> rules;
+    std::vector<Index> params;
+  };
+  Eigen::Vector2d model_point(const Rule& r, const std::vector<Real>& c) const;
+
+  FeatureResponse response_;
+  EstimatorOptions options_;
+  std::vector<Rule> rules_;
+  std::vector<Group> groups_;
+  Index jaw_ = -1;
+  Real midline_x_ = 0;
+  std::vector<Eigen::Vector2d> frame0_;  // per rule, tracked point at calibration
+  Eigen::Vector2d chin0_ = Eigen::Vector2d::Zero();
+  std::vector<Index> stable_hairline_;    // model hairline points used for the head frame
+  std::vector<Real> hair_offset_;
+  Matrix2X hair_rest_;
+  Index hair_contour_ = -1;
+  HeadPose head_;
+  bool calibrated_ = false;
+};
+
+}  // namespace physface

@@ -1,0 +1,752 @@
+// Contraction estimation from tracked contours: T&W90 §6.5's rules and a model-based bounded
+// least-squares fit (see the header).
+//
+// Both compare the tracked contours with the model's projected outlines. Distances are measured
+// from each model outline point to the tracked polyline along the tracked curve's normal (an
+// ICP point-to-line residual), so how the snake nodes happen to be spaced along the feature does not
+// matter; the residual at the relaxed first frame is stored and subtracted later (calibration), so
+// a constant offset between image edge and model outline (shading, the snake's own bias) cancels.
+#include "physface/analysis/contraction_estimator.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/Cholesky>
+
+namespace physface {
+
+namespace {
+
+constexpr Real kNaN = std::numeric_limits<Real>::quiet_NaN();
+constexpr Real kPi = 3.14159265358979323846;
+
+Eigen::Matrix2d rotation(Real a) {
+  // on screen (y down) a positive angle turns counter-clockwise, as apply_head_pose
+  Eigen::Matrix2d R;
+  R << std::cos(a), std::sin(a), -std::sin(a), std::cos(a);
+  return R;
+}
+
+Eigen::Matrix2d rotation_derivative(Real a) {
+  Eigen::Matrix2d D;
+  D << -std::sin(a), std::cos(a), -std::cos(a), -std::sin(a);
+  return D;
+}
+
+const FeatureContour* find_tracked(const std::vector<FeatureContour>& cs, const std::string& name) {
+  for (const FeatureContour& c : cs)
+    if (c.name == name) return &c;
+  return nullptr;
+}
+
+// an ICP similarity registration of every response outline onto the tracked contours
+Similarity2 register_similarity(const FeatureResponse& r, const std::vector<FeatureContour>& tracked, Real max_distance) {
+  Similarity2 sim;
+  for (int it = 0; it < 30; ++it) {
+    std::vector<Eigen::Vector2d> src, dst;
+    for (const ResponseContour& rc : r.contours) {
+      const FeatureContour* t = find_tracked(tracked, rc.name);
+      if (!t) continue;
+      for (Index j = 0; j < rc.rest.cols(); ++j) {
+        const Eigen::Vector2d q = sim.apply(rc.rest.col(j));
+        const CurveMatch m = closest_on_polyline(t->points, t->closed, q);
+        if (!m.interior || m.distance > 4 * max_distance) continue;
+        src.push_back(rc.rest.col(j));
+        dst.push_back(m.point);
+      }
+    }
+    if (src.size() < 3) break;
+    // Umeyama: least-squares similarity from src to dst
+    Eigen::Vector2d ms = Eigen::Vector2d::Zero(), md = Eigen::Vector2d::Zero();
+    for (std::size_t i = 0; i < src.size(); ++i) {
+      ms += src[i];
+      md += dst[i];
+    }
+    ms /= static_cast<Real>(src.size());
+    md /= static_cast<Real>(src.size());
+    Real sxx = 0, a = 0, b = 0;
+    for (std::size_t i = 0; i < src.size(); ++i) {
+      const Eigen::Vector2d s = src[i] - ms, d = dst[i] - md;
+      sxx += s.squaredNorm();
+      a += s.dot(d);
+      b += s.x() * d.y() - s.y() * d.x();
+    }
+    if (sxx <= 0) break;
+    Similarity2 next;
+    // R(angle) in Similarity2 is the standard mathematical rotation [c -s; s c]
+    next.angle = std::atan2(b, a);
+    next.scale = std::hypot(a, b) / sxx;
+    next.t = md - next.linear() * ms;
+    const Real change = std::abs(next.scale - sim.scale) + std::abs(next.angle - sim.angle) + (next.t - sim.t).norm() * 1e-2;
+    sim = next;
+    if (change < 1e-9) break;
+  }
+  return sim;
+}
+
+FeatureResponse registered(const FeatureResponse& r, const Similarity2& s) {
+  FeatureResponse out = r;
+  const Eigen::Matrix2d L = s.linear();
+  for (ResponseContour& c : out.contours) {
+    for (Index j = 0; j < c.rest.cols(); ++j) c.rest.col(j) = s.apply(c.rest.col(j));
+    for (Matrix2X& m : c.linear) m = L * m;
+    for (Matrix2X& m : c.quadratic) m = L * m;
+  }
+  out.head_centre = s.apply(r.head_centre);
+  return out;
+}
+
+// signed distances of the model outline at c (no head motion) to the tracked contour, per point
+std::vector<Real> outline_offsets(const Matrix2X& outline, const FeatureContour& tracked, Real max_distance) {
+  std::vector<Real> off(static_cast<std::size_t>(outline.cols()), kNaN);
+  for (Index j = 0; j < outline.cols(); ++j) {
+    const CurveMatch m = closest_on_polyline(tracked.points, tracked.closed, outline.col(j));
+    if (!m.interior || m.distance > max_distance) continue;
+    off[static_cast<std::size_t>(j)] = m.normal.dot(Eigen::Vector2d(outline.col(j)) - m.point);
+  }
+  return off;
+}
+
+// 1 / (1 + (turn / corner_deg)^2) per outline point, the turn measured over +-3 points
+std::vector<Real> corner_weights(const Matrix2X& pts, bool closed, Real corner_deg) {
+  const Index n = pts.cols();
+  std::vector<Real> w(static_cast<std::size_t>(n), 1.0);
+  if (corner_deg <= 0 || n < 5) return w;
+  constexpr Index m = 3;
+  for (Index j = 0; j < n; ++j) {
+    Index a = j - m, b = j + m;
+    if (closed) {
+      a = (a + n) % n;
+      b = b % n;
+    } else if (a < 0 || b >= n) {
+      continue;
+    }
+    const Eigen::Vector2d u = pts.col(j) - pts.col(a), v = pts.col(b) - pts.col(j);
+    if (u.norm() < 1e-9 || v.norm() < 1e-9) continue;
+    const Real turn = std::acos(std::clamp(u.dot(v) / (u.norm() * v.norm()), -1.0, 1.0)) * 180.0 / kPi;
+    w[static_cast<std::size_t>(j)] = 1.0 / (1.0 + (turn / corner_deg) * (turn / corner_deg));
+  }
+  return w;
+}
+
+Real full_range_displacement(const ResponseContour& c, const std::vector<EstimatorParameter>& params, Index j) {
+  Real worst = 0;
+  for (std::size_t p = 0; p < params.size(); ++p) {
+    const Real u = params[p].upper;
+    worst = std::max(worst, (c.linear[p].col(j) * u + c.quadratic[p].col(j) * u * u).norm());
+  }
+  return worst;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- response model
+
+Index FeatureResponse::find_param(const std::string& name) const {
+  for (std::size_t p = 0; p < params.size(); ++p)
+    if (params[p].name == name) return static_cast<Index>(p);
+  return -1;
+}
+
+const ResponseContour* FeatureResponse::find_contour(const std::string& name) const {
+  for (const ResponseContour& c : contours)
+    if (c.name == name) return &c;
+  return nullptr;
+}
+
+Matrix2X FeatureResponse::predict(std::size_t k, const std::vector<Real>& c) const {
+  const ResponseContour& rc = contours[k];
+  Matrix2X out = rc.rest;
+  for (std::size_t p = 0; p < params.size() && p < c.size(); ++p) {
+    const Real v = c[p];
+    if (v == 0) continue;
+    out += rc.linear[p] * v + rc.quadratic[p] * (v * v);
+  }
+  return out;
+}
+
+bool FeatureResponse::is_valid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (params.empty()) return fail("no parameters");
+  if (contours.empty()) return fail("no contours");
+  for (const EstimatorParameter& p : params)
+    if (!(p.lower < p.upper) || !std::isfinite(p.lower) || !std::isfinite(p.upper))
+      return fail("parameter " + p.name + ": bounds must be finite with lower < upper");
+  for (const ResponseContour& c : contours) {
+    if (c.rest.cols() < 2) return fail("contour " + c.name + ": fewer than 2 points");
+    if (c.linear.size() != params.size() || c.quadratic.size() != params.size())
+      return fail("contour " + c.name + ": one response per parameter expected");
+    if (!c.rest.allFinite()) return fail("contour " + c.name + ": non-finite point");
+    for (std::size_t p = 0; p < params.size(); ++p)
+      if (c.linear[p].cols() != c.rest.cols() || c.quadratic[p].cols() != c.rest.cols() || !c.linear[p].allFinite() ||
+          !c.quadratic[p].allFinite())
+        return fail("contour " + c.name + ": response to " + params[p].name + " malformed");
+  }
+  return true;
+}
+
+void fit_quadratic_response(const Matrix2X& rest, const Matrix2X& at_c1, const Matrix2X& at_c2, Real c1, Real c2,
+                            Matrix2X* linear, Matrix2X* quadratic) {
+  const Matrix2X d1 = at_c1 - rest, d2 = at_c2 - rest;
+  const Real det = c1 * c2 * (c2 - c1);
+  *linear = (d1 * (c2 * c2) - d2 * (c1 * c1)) / det;
+  *quadratic = (d2 * c1 - d1 * c2) / det;
+}
+
+// ---------------------------------------------------------------- geometry helpers
+
+Eigen::Vector2d Similarity2::apply(const Eigen::Vector2d& p) const { return linear() * p + t; }
+
+Eigen::Matrix2d Similarity2::linear() const {
+  Eigen::Matrix2d R;
+  R << std::cos(angle), -std::sin(angle), std::sin(angle), std::cos(angle);
+  return scale * R;
+}
+
+CurveMatch closest_on_polyline(const Matrix2X& poly, bool closed, const Eigen::Vector2d& p) {
+  CurveMatch best;
+  best.distance = std::numeric_limits<Real>::infinity();
+  const Index n = poly.cols();
+  if (n < 2) return best;
+  const Index segs = closed ? n : n - 1;
+  for (Index i = 0; i < segs; ++i) {
+    const Eigen::Vector2d a = poly.col(i), b = poly.col((i + 1) % n);
+    const Eigen::Vector2d ab = b - a;
+    const Real len2 = ab.squaredNorm();
+    if (len2 <= 0) continue;
+    const Real u = std::clamp((p - a).dot(ab) / len2, 0.0, 1.0);
+    const Eigen::Vector2d q = a + u * ab;
+    const Real d = (p - q).norm();
+    if (d < best.distance) {
+      best.distance = d;
+      best.point = q;
+      const Eigen::Vector2d tangent = ab / std::sqrt(len2);
+      best.normal = Eigen::Vector2d(-tangent.y(), tangent.x());
+      best.interior = closed || (!(i == 0 && u <= 0) && !(i == segs - 1 && u >= 1));
+    }
+  }
+  return best;
+}
+
+int bounded_least_squares(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, const Eigen::VectorXd& lambda,
+                          const Eigen::VectorXd& lower, const Eigen::VectorXd& upper, Eigen::VectorXd* xio,
+                          const Eigen::VectorXd* mu) {
+  const Index n = static_cast<Index>(A.cols());
+  Eigen::MatrixXd H = A.transpose() * A;
+  H.diagonal() += lambda;
+  Eigen::VectorXd g0 = A.transpose() * b;
+  if (mu) g0 -= *mu;
+  Eigen::VectorXd& x = *xio;
+  x = x.cwiseMax(lower).cwiseMin(upper);
+  auto objective = [&](const Eigen::VectorXd& v) { return 0.5 * v.dot(H * v) - g0.dot(v); };
+  const Real scale = std::max(H.diagonal().cwiseAbs().maxCoeff(), 1e-300);
+  int it = 0;
+  for (; it < 200; ++it) {
+    const Eigen::VectorXd grad = H * x - g0;
+    std::vector<Index> free;
+    for (Index i = 0; i < n; ++i) {
+      const bool at_lower = x[i] <= lower[i] + 1e-12 && grad[i] > 0;
+      const bool at_upper = x[i] >= upper[i] - 1e-12 && grad[i] < 0;
+      if (!at_lower && !at_upper) free.push_back(i);
+    }
+    if (free.empty()) break;
+    Eigen::MatrixXd Hf(free.size(), free.size());
+    Eigen::VectorXd gf(free.size());
+    for (std::size_t r = 0; r < free.size(); ++r) {
+      gf[static_cast<Index>(r)] = grad[free[r]];
+      for (std::size_t c = 0; c < free.size(); ++c) Hf(static_cast<Index>(r), static_cast<Index>(c)) = H(free[r], free[c]);
+    }
+    const Eigen::VectorXd df = Hf.ldlt().solve(-gf);
+    Eigen::VectorXd d = Eigen::VectorXd::Zero(n);
+    for (std::size_t r = 0; r < free.size(); ++r) d[free[r]] = df[static_cast<Index>(r)];
+    if (!d.allFinite()) break;
+    // projected step with backtracking
+    const Real f0 = objective(x);
+    Real t = 1;
+    Eigen::VectorXd xn = x;
+    bool moved = false;
+    for (int ls = 0; ls < 40; ++ls) {
+      xn = (x + t * d).cwiseMax(lower).cwiseMin(upper);
+      if (objective(xn) <= f0 + 1e-4 * grad.dot(xn - x)) {
+        moved = true;
+        break;
+      }
+      t *= 0.5;
+    }
+    if (!moved) break;
+    const Real step = (xn - x).cwiseAbs().maxCoeff();
+    x = xn;
+    if (step * std::sqrt(scale) < 1e-12 * (1 + x.cwiseAbs().maxCoeff() * std::sqrt(scale))) break;
+    if (step < 1e-12) break;
+  }
+  return it;
+}
+
+bool EstimatorOptions::is_valid(std::string* why) const {
+  auto fail = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (gauss_newton_iterations < 1 || gauss_newton_iterations > 100) return fail("gauss_newton_iterations must lie in 1..100");
+  if (!(ridge >= 0 && std::isfinite(ridge))) return fail("ridge must be >= 0");
+  if (!(max_match_distance > 0)) return fail("max_match_distance must be > 0");
+  if (!(stable_hairline_px > 0)) return fail("stable_hairline_px must be > 0");
+  return true;
+}
+
+// ---------------------------------------------------------------- model-based estimator
+
+ModelEstimator::ModelEstimator(const FeatureResponse& response, const EstimatorOptions& options)
+    : response_(response), options_(options) {
+  x_ = Eigen::VectorXd::Zero(static_cast<Index>(response.params.size()) + 3);
+}
+
+Status ModelEstimator::calibrate(const std::vector<FeatureContour>& contours) {
+  std::string why;
+  if (!response_.is_valid(&why)) return Status::error("model response: " + why);
+  if (!options_.is_valid(&why)) return Status::error("estimator options: " + why);
+  if (options_.register_first_frame) {
+    registration_ = register_similarity(response_, contours, options_.max_match_distance);
+    response_ = registered(response_, registration_);
+  }
+  offset_.clear();
+  weight_.clear();
+  tracked_names_.clear();
+  for (const ResponseContour& rc : response_.contours) weight_.push_back(corner_weights(rc.rest, rc.closed, options_.corner_deg));
+  int used = 0;
+  for (const ResponseContour& rc : response_.contours) {
+    const FeatureContour* t = find_tracked(contours, rc.name);
+    if (!t) {
+      offset_.emplace_back(static_cast<std::size_t>(rc.rest.cols()), kNaN);
+      continue;
+    }
+    offset_.push_back(outline_offsets(rc.rest, *t, options_.max_match_distance));
+    for (Real o : offset_.back()) used += std::isfinite(o) ? 1 : 0;
+  }
+  if (used < static_cast<int>(response_.params.size()) + 3)
+    return Status::error("the tracked contours do not match the model's features (only " + std::to_string(used) +
+                         " outline points within " + std::to_string(options_.max_match_distance) + " px)");
+  x_.setZero();
+  calibrated_ = true;
+  return Status::success();
+}
+
+ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& contours,
+                                             const std::vector<Matrix2X>* correction) {
+  ContractionEstimate out;
+  const Index P = static_cast<Index>(response_.params.size());
+  if (!calibrated_) {
+    out.status = Status::error("model estimator: calibrate() on the first frame first");
+    return out;
+  }
+  Eigen::VectorXd lower(P + 3), upper(P + 3);
+  for (Index p = 0; p < P; ++p) {
+    lower[p] = response_.params[static_cast<std::size_t>(p)].lower;
+    upper[p] = response_.params[static_cast<std::size_t>(p)].upper;
+  }
+  for (Index k = P; k < P + 3; ++k) {
+    lower[k] = -std::numeric_limits<Real>::infinity();
+    upper[k] = std::numeric_limits<Real>::infinity();
+  }
+  if (!options_.estimate_head_rotation) lower[P + 2] = upper[P + 2] = 0;
+  std::vector<const FeatureContour*> tracked;
+  for (const ResponseContour& rc : response_.contours) tracked.push_back(find_tracked(contours, rc.name));
+  const Eigen::Vector2d centre = response_.head_centre;
+  Real rms = 0;
+  // one Gauss-Newton pass from x_ (new closest points every iteration) with L1 weight `sparsity`
+  // and the parameters outside `active` held at 0
+  auto pass = [&](Real sparsity, const std::vector<bool>& active) -> Status {
+    Eigen::VectorXd lo = lower, hi = upper;
+    for (Index p = 0; p < P; ++p)
+      if (!active[static_cast<std::size_t>(p)]) lo[p] = hi[p] = std::clamp(0.0, lower[p], upper[p]);
+    x_ = x_.cwiseMax(lo).cwiseMin(hi);
+    for (int it = 0; it < options_.gauss_newton_iterations; ++it) {
+      std::vector<Real> c(static_cast<std::size_t>(P));
+      for (Index p = 0; p < P; ++p) c[static_cast<std::size_t>(p)] = x_[p];
+      const Eigen::Vector2d t(x_[P], x_[P + 1]);
+      const Real roll = x_[P + 2];
+      const Eigen::Matrix2d R = rotation(roll), dR = rotation_derivative(roll);
+      std::vector<Eigen::VectorXd> rows;
+      std::vector<Real> res;
+      for (std::size_t k = 0; k < response_.contours.size(); ++k) {
+        if (!tracked[k]) continue;
+        const ResponseContour& rc = response_.contours[k];
+        Matrix2X q0 = response_.predict(k, c);
+        if (correction && k < correction->size() && (*correction)[k].cols() == q0.cols())
+          q0 += registration_.linear() * (*correction)[k];
+        // corners of the outline as predicted now (they sharpen and soften with the expression)
+        const std::vector<Real> wk = corner_weights(q0, rc.closed, options_.corner_deg);
+        for (Index j = 0; j < rc.rest.cols(); ++j) {
+          const Real off = offset_[k][static_cast<std::size_t>(j)];
+          if (!std::isfinite(off)) continue;
+          const Eigen::Vector2d local = Eigen::Vector2d(q0.col(j)) - centre;
+          const Eigen::Vector2d q = R * local + centre + t;
+          const CurveMatch m = closest_on_polyline(tracked[k]->points, tracked[k]->closed, q);
+          if (!m.interior || m.distance > options_.max_match_distance) continue;
+          const Real r = m.normal.dot(q - m.point) - off;
+          Eigen::VectorXd row(P + 3);
+          for (Index p = 0; p < P; ++p) {
+            const Eigen::Vector2d dq = rc.linear[static_cast<std::size_t>(p)].col(j) +
+                                       2 * c[static_cast<std::size_t>(p)] * rc.quadratic[static_cast<std::size_t>(p)].col(j);
+            row[p] = m.normal.dot(R * dq);
+          }
+          row[P] = m.normal.x();
+          row[P + 1] = m.normal.y();
+          row[P + 2] = m.normal.dot(dR * local);
+          const Real wc = std::sqrt(std::min(wk[static_cast<std::size_t>(j)], weight_[k][static_cast<std::size_t>(j)]));
+          rows.push_back(wc * row);
+          res.push_back(wc * r);
+        }
+      }
+      if (static_cast<Index>(rows.size()) < P + 3)
+        return Status::error("model estimator: only " + std::to_string(rows.size()) + " outline points matched");
+      Eigen::MatrixXd A(rows.size(), P + 3);
+      Eigen::VectorXd b(rows.size());
+      Real ss = 0;
+      for (std::size_t i = 0; i < rows.size(); ++i) {
+        // Huber weight (iteratively reweighted): large residuals count linearly, not quadratically
+        const Real a = std::abs(res[i]);
+        const Real wt = options_.huber_px > 0 && a > options_.huber_px ? std::sqrt(options_.huber_px / a) : 1.0;
+        A.row(static_cast<Index>(i)) = wt * rows[i].transpose();
+        b[static_cast<Index>(i)] = -wt * res[i];
+        ss += res[i] * res[i];
+      }
+      rms = std::sqrt(ss / static_cast<Real>(rows.size()));
+      // linearised about x_: minimise |A (x - x_) + r|^2 -> A x ~ A x_ - r
+      b += A * x_;
+      // ridge and L1 act on the normalised values u = c / range, relative to the mean curvature in u
+      const Eigen::VectorXd diag = (A.transpose() * A).diagonal();
+      Real mean_u = 0;
+      for (Index p = 0; p < P; ++p) mean_u += diag[p] * (upper[p] - lower[p]) * (upper[p] - lower[p]);
+      mean_u /= static_cast<Real>(P);
+      Eigen::VectorXd lambda = Eigen::VectorXd::Zero(P + 3), mu = Eigen::VectorXd::Zero(P + 3);
+      for (Index p = 0; p < P; ++p) {
+        const Real range = upper[p] - lower[p];
+        lambda[p] = options_.ridge * mean_u / (range * range);
+        if (!response_.params[static_cast<std::size_t>(p)].is_jaw) mu[p] = sparsity * range * diag[p];
+      }
+      Eigen::VectorXd x = x_;
+      out.iterations += bounded_least_squares(A, b, lambda, lo, hi, &x, &mu);
+      const Real change = (x - x_).cwiseAbs().maxCoeff();
+      x_ = x;
+      if (change < 1e-6) break;
+    }
+    return Status::success();
+  };
+  std::vector<bool> all(static_cast<std::size_t>(P), true);
+  if (Status s = pass(options_.sparsity, all); !s) {
+    out.status = s;
+    return out;
+  }
+  if (options_.sparsity > 0) {
+    // relaxed lasso: the L1 pass picks the active muscles, a plain pass refits them without shrinkage
+    std::vector<bool> active(static_cast<std::size_t>(P));
+    for (Index p = 0; p < P; ++p)
+      active[static_cast<std::size_t>(p)] = response_.params[static_cast<std::size_t>(p)].is_jaw || x_[p] > lower[p];
+    if (Status s = pass(0.0, active); !s) {
+      out.status = s;
+      return out;
+    }
+  }
+  out.values.assign(static_cast<std::size_t>(P), 0);
+  for (Index p = 0; p < P; ++p) out.values[static_cast<std::size_t>(p)] = x_[p];
+  out.head.tx = x_[P];
+  out.head.ty = x_[P + 1];
+  out.head.roll_deg = x_[P + 2] * 180.0 / kPi;
+  out.rms_residual = rms;
+  return out;
+}
+
+// ---------------------------------------------------------------- rule-based estimator (§6.5)
+
+Eigen::Vector2d RuleEstimator::feature_point(const Matrix2X& contour, bool closed, Point which, Real midline_x) {
+  const Matrix2X p = resample_polyline(contour, 0.5, closed);
+  const Index n = p.cols();
+  if (n == 0) return Eigen::Vector2d(kNaN, kNaN);
+  if (which == Point::average) {
+    if (closed && n >= 3) {
+      // area centroid of the polygon: independent of how the nodes are spaced along it
+      Real area = 0;
+      Eigen::Vector2d c = Eigen::Vector2d::Zero();
+      for (Index i = 0; i < n; ++i) {
+        const Eigen::Vector2d a = p.col(i), b = p.col((i + 1) % n);
+        const Real cr = a.x() * b.y() - b.x() * a.y();
+        area += cr;
+        c += cr * (a + b);
+      }
+      if (std::abs(area) > 1e-9) return c / (3 * area);
+    }
+    return p.rowwise().mean();
+  }
+  const bool left_side = p.row(0).mean() < midline_x;  // brow on the image's left (subject's right)
+  Eigen::Vector2d dir;
+  switch (which) {
+    case Point::left_end: dir = {-1, 0}; break;
+    case Point::right_end: dir = {1, 0}; break;
+    case Point::top: dir = {0, -1}; break;
+    case Point::inner: dir = left_side ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(-1, 0); break;
+    case Point::outer: dir = left_side ? Eigen::Vector2d(-1, 0) : Eigen::Vector2d(1, 0); break;
+    case Point::centre: {
+      // the upper side of the contour halfway between its inner and outer extremes
+      const Real xa = p.row(0).minCoeff(), xb = p.row(0).maxCoeff();
+      const Real xm = 0.5 * (xa + xb);
+      Real best = std::numeric_limits<Real>::infinity();
+      Eigen::Vector2d hit(xm, kNaN);
+      const Index segs = closed ? n : n - 1;
+      for (Index i = 0; i < segs; ++i) {
+        const Eigen::Vector2d a = p.col(i), b = p.col((i + 1) % n);
+        if ((a.x() - xm) * (b.x() - xm) > 0 || a.x() == b.x()) continue;
+        const Real u = (xm - a.x()) / (b.x() - a.x());
+        const Real y = a.y() + u * (b.y() - a.y());
+        if (y < best) {
+          best = y;
+          hit = Eigen::Vector2d(xm, y);
+        }
+      }
+      return hit;
+    }
+    default: dir = {0, -1}; break;
+  }
+  // extreme along dir, averaged over the cap within 1 px of it (sub-pixel and robust to node wander)
+  Real top = -std::numeric_limits<Real>::infinity();
+  for (Index i = 0; i < n; ++i) top = std::max(top, dir.dot(Eigen::Vector2d(p.col(i))));
+  Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+  Real w = 0;
+  for (Index i = 0; i < n; ++i) {
+    const Real d = top - dir.dot(Eigen::Vector2d(p.col(i)));
+    if (d > 1.0) continue;
+    const Real wi = 1.0 - d;  // tent weight: continuous as points enter and leave the cap
+    sum += wi * p.col(i);
+    w += wi;
+  }
+  return sum / w;
+}
+
+RuleEstimator::RuleEstimator(const FeatureResponse& response, const EstimatorOptions& options)
+    : response_(response), options_(options) {
+  struct Spec {
+    const char* param;
+    const char* contour;
+    Point point;
+  };
+  // T&W90 §6.5, items 1-3 (left/right are the subject's; the subject's right is the image's left)
+  const Spec specs[] = {
+      {"zygomatic_major_right", "lips", Point::left_end},     {"zygomatic_major_left", "lips", Point::right_end},
+      {"inner_labi_nasi_right", "nasolabial_right", Point::top}, {"inner_labi_nasi_left", "nasolabial_left", Point::top},
+      {"frontalis_inner_right", "brow_right", Point::inner},  {"frontalis_major_right", "brow_right", Point::centre},
+      {"frontalis_outer_right", "brow_right", Point::outer},  {"frontalis_inner_left", "brow_left", Point::inner},
+      {"frontalis_major_left", "brow_left", Point::centre},   {"frontalis_outer_left", "brow_left", Point::outer},
+  };
+  for (const Spec& s : specs) {
+    const Index p = response_.find_param(s.param);
+    if (p < 0 || !response_.find_contour(s.contour)) continue;
+    rules_.push_back({s.contour, s.point, p});
+  }
+  // groups: the muscles that share a contour are solved together from that contour's points
+  for (std::size_t i = 0; i < rules_.size(); ++i) {
+    Group* g = nullptr;
+    for (Group& h : groups_)
+      if (rules_[h.rules.front()].contour == rules_[i].contour) g = &h;
+    if (!g) {
+      groups_.emplace_back();
+      g = &groups_.back();
+    }
+    g->rules.push_back(i);
+    g->params.push_back(rules_[i].param);
+  }
+  jaw_ = response_.find_param("jaw_deg");
+  midline_x_ = response_.head_centre.x();
+}
+
+std::vector<std::string> RuleEstimator::estimated() const {
+  std::vector<std::string> out;
+  for (const Rule& r : rules_) out.push_back(response_.params[static_cast<std::size_t>(r.param)].name);
+  if (jaw_ >= 0 && response_.find_contour("chin")) out.push_back("jaw_deg");
+  return out;
+}
+
+Eigen::Vector2d RuleEstimator::model_point(const Rule& r, const std::vector<Real>& c) const {
+  for (std::size_t k = 0; k < response_.contours.size(); ++k)
+    if (response_.contours[k].name == r.contour)
+      return feature_point(response_.predict(k, c), response_.contours[k].closed, r.point, midline_x_);
+  return Eigen::Vector2d(kNaN, kNaN);
+}
+
+Status RuleEstimator::calibrate(const std::vector<FeatureContour>& contours) {
+  std::string why;
+  if (!response_.is_valid(&why)) return Status::error("model response: " + why);
+  if (!options_.is_valid(&why)) return Status::error("estimator options: " + why);
+  if (options_.register_first_frame) response_ = registered(response_, register_similarity(response_, contours, options_.max_match_distance));
+  midline_x_ = response_.head_centre.x();
+  frame0_.clear();
+  for (const Rule& r : rules_) {
+    const FeatureContour* t = find_tracked(contours, r.contour);
+    if (!t) return Status::error("rules: no tracked contour '" + r.contour + "'");
+    frame0_.push_back(feature_point(t->points, t->closed, r.point, midline_x_));
+  }
+  if (jaw_ >= 0) {
+    const FeatureContour* chin = find_tracked(contours, "chin");
+    if (chin) chin0_ = feature_point(chin->points, chin->closed, Point::average, midline_x_);
+  }
+  // the head frame: the hairline points that no muscle of the model moves
+  hair_contour_ = -1;
+  stable_hairline_.clear();
+  for (std::size_t k = 0; k < response_.contours.size(); ++k)
+    if (response_.contours[k].name == "hairline") hair_contour_ = static_cast<Index>(k);
+  const FeatureContour* hair = find_tracked(contours, "hairline");
+  if (hair_contour_ >= 0 && hair) {
+    const ResponseContour& rc = response_.contours[static_cast<std::size_t>(hair_contour_)];
+    hair_rest_ = rc.rest;
+    hair_offset_ = outline_offsets(rc.rest, *hair, options_.max_match_distance);
+    for (Index j = 0; j < rc.rest.cols(); ++j)
+      if (std::isfinite(hair_offset_[static_cast<std::size_t>(j)]) &&
+          full_range_displacement(rc, response_.params, j) < options_.stable_hairline_px)
+        stable_hairline_.push_back(j);
+  }
+  head_ = HeadPose{};
+  calibrated_ = true;
+  return Status::success();
+}
+
+ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& contours) {
+  ContractionEstimate out;
+  const std::size_t P = response_.params.size();
+  out.values.assign(P, 0);
+  if (!calibrated_) {
+    out.status = Status::error("rules: calibrate() on the first frame first");
+    return out;
+  }
+  const Eigen::Vector2d centre = response_.head_centre;
+  // 5. head reference frame: a rigid point-to-line fit of the stable hairline points
+  const FeatureContour* hair = find_tracked(contours, "hairline");
+  Eigen::Vector3d pose(head_.tx, head_.ty, head_.roll_deg * kPi / 180.0);
+  if (hair && stable_hairline_.size() >= 3) {
+    for (int it = 0; it < 5; ++it) {
+      const Eigen::Matrix2d R = rotation(pose[2]), dR = rotation_derivative(pose[2]);
+      Eigen::MatrixXd A(stable_hairline_.size(), 3);
+      Eigen::VectorXd b(stable_hairline_.size());
+      Index rows = 0;
+      for (Index j : stable_hairline_) {
+        const Eigen::Vector2d local = Eigen::Vector2d(hair_rest_.col(j)) - centre;
+        const Eigen::Vector2d q = R * local + centre + pose.head<2>();
+        const CurveMatch m = closest_on_polyline(hair->points, hair->closed, q);
+        if (!m.interior || m.distance > options_.max_match_distance) continue;
+        A.row(rows) << m.normal.x(), m.normal.y(), m.normal.dot(dR * local);
+        b[rows] = -(m.normal.dot(q - m.point) - hair_offset_[static_cast<std::size_t>(j)]);
+        ++rows;
+      }
+      if (rows < 3) break;
+      Eigen::MatrixXd Ar = A.topRows(rows);
+      if (!options_.estimate_head_rotation) Ar.col(2).setZero();
+      Eigen::Matrix3d H = Ar.transpose() * Ar;
+      H.diagonal().array() += 1e-9 * (1 + H.diagonal().maxCoeff());
+      const Eigen::Vector3d d = H.ldlt().solve(Ar.transpose() * b.head(rows));
+      pose += d;
+      if (d.cwiseAbs().maxCoeff() < 1e-6) break;
+    }
+  }
+  head_.tx = pose[0];
+  head_.ty = pose[1];
+  head_.roll_deg = pose[2] * 180.0 / kPi;
+  out.head = head_;
+  // every tracked contour back into the calibration frame
+  const Eigen::Matrix2d Rinv = rotation(-pose[2]);
+  auto to_head = [&](const Matrix2X& pts) {
+    Matrix2X q(2, pts.cols());
+    for (Index i = 0; i < pts.cols(); ++i) q.col(i) = Rinv * (Eigen::Vector2d(pts.col(i)) - centre - pose.head<2>()) + centre;
+    return q;
+  };
+  std::vector<Real> c(P, 0.0);
+  // 4. jaw rotation from the average position of the chin boss
+  if (jaw_ >= 0) {
+    const FeatureContour* chin = find_tracked(contours, "chin");
+    const ResponseContour* rc = response_.find_contour("chin");
+    if (chin && rc) {
+      const Eigen::Vector2d d = feature_point(to_head(chin->points), chin->closed, Point::average, midline_x_) - chin0_;
+      std::size_t k = 0;
+      while (response_.contours[k].name != "chin") ++k;
+      const Eigen::Vector2d m0 = feature_point(response_.predict(k, c), rc->closed, Point::average, midline_x_);
+      const EstimatorParameter& jp = response_.params[static_cast<std::size_t>(jaw_)];
+      // 1-D Gauss-Newton on |m(j) - m0 - d|^2 within the jaw's range
+      Real j = jp.lower + 0.1 * (jp.upper - jp.lower);
+      for (int it = 0; it < 20; ++it) {
+        const Real h = 0.01 * (jp.upper - jp.lower);
+        std::vector<Real> ca = c, cb = c;
+        ca[static_cast<std::size_t>(jaw_)] = j;
+        cb[static_cast<std::size_t>(jaw_)] = j + h;
+        const Eigen::Vector2d ma = feature_point(response_.predict(k, ca), rc->closed, Point::average, midline_x_) - m0;
+        const Eigen::Vector2d mb = feature_point(response_.predict(k, cb), rc->closed, Point::average, midline_x_) - m0;
+        const Eigen::Vector2d g = (mb - ma) / h;
+        if (g.squaredNorm() < 1e-18) break;
+        const Real step = g.dot(d - ma) / g.squaredNorm();
+        const Real jn = std::clamp(j + step, jp.lower, jp.upper);
+        if (std::abs(jn - j) < 1e-6) {
+          j = jn;
+          break;
+        }
+        j = jn;
+      }
+      c[static_cast<std::size_t>(jaw_)] = j;
+    }
+  }
+  // 1-3. each group's muscles from its points (the jaw's effect on them predicted by the model)
+  Real ss = 0;
+  int nres = 0;
+  for (const Group& g : groups_) {
+    const FeatureContour* t = find_tracked(contours, rules_[g.rules.front()].contour);
+    if (!t) continue;
+    const Matrix2X pts = to_head(t->points);
+    std::vector<Eigen::Vector2d> meas;
+    for (std::size_t ri : g.rules)
+      meas.push_back(feature_point(pts, t->closed, rules_[ri].point, midline_x_) - frame0_[ri]);
+    std::vector<Real> zero(P, 0.0);
+    std::vector<Eigen::Vector2d> base;
+    for (std::size_t ri : g.rules) base.push_back(model_point(rules_[ri], zero));
+    const Index m = static_cast<Index>(g.params.size());
+    Eigen::VectorXd x(m), lo(m), hi(m);
+    for (Index i = 0; i < m; ++i) {
+      x[i] = c[static_cast<std::size_t>(g.params[static_cast<std::size_t>(i)])];
+      lo[i] = response_.params[static_cast<std::size_t>(g.params[static_cast<std::size_t>(i)])].lower;
+      hi[i] = response_.params[static_cast<std::size_t>(g.params[static_cast<std::size_t>(i)])].upper;
+    }
+    auto residual = [&](const Eigen::VectorXd& v) {
+      std::vector<Real> cc = c;
+      for (Index i = 0; i < m; ++i) cc[static_cast<std::size_t>(g.params[static_cast<std::size_t>(i)])] = v[i];
+      Eigen::VectorXd r(2 * g.rules.size());
+      for (std::size_t q = 0; q < g.rules.size(); ++q) {
+        const Eigen::Vector2d mp = model_point(rules_[g.rules[q]], cc) - base[q];
+        r.segment<2>(2 * static_cast<Index>(q)) = mp - meas[q];
+      }
+      return r;
+    };
+    Eigen::VectorXd r = residual(x);
+    for (int it = 0; it < 10; ++it) {
+      Eigen::MatrixXd J(r.size(), m);
+      for (Index i = 0; i < m; ++i) {
+        Eigen::VectorXd xp = x;
+        const Real h = 0.02 * (hi[i] - lo[i]);
+        xp[i] = x[i] + h <= hi[i] ? x[i] + h : x[i] - h;
+        J.col(i) = (residual(xp) - r) / (xp[i] - x[i]);
+      }
+      Eigen::VectorXd xn = x;
+      const Eigen::VectorXd bb = J * x - r;
+      bounded_least_squares(J, bb, Eigen::VectorXd::Constant(m, 1e-9), lo, hi, &xn);
+      const Real change = (xn - x).cwiseAbs().maxCoeff();
+      x = xn;
+      r = residual(x);
+      if (change < 1e-5) break;
+    }
+    for (Index i = 0; i < m; ++i) c[static_cast<std::size_t>(g.params[static_cast<std::size_t>(i)])] = x[i];
+    ss += r.squaredNorm();
+    nres += static_cast<int>(r.size());
+  }
+  out.values = c;
+  out.rms_residual = nres ? std::sqrt(ss / nres) : 0;
+  return out;
+}
+
+}  // namespace physface

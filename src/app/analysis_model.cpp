@@ -1,0 +1,376 @@
+// The model's side of the analysis: L-BFGS static equilibria, make-up, projection, the painted
+// renderer, synthetic frames and the feature response table.
+#include "app/analysis_model.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <deque>
+
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "physface/render/face_decor.h"
+#include "physface/sim/forces.h"
+
+namespace physface {
+
+// ---------------------------------------------------------------- static equilibrium (L-BFGS)
+
+StaticSettleSummary settle_static(const World& w, const Controls& controls, SimState* state, Real tol_force,
+                                  int max_iterations) {
+  const auto t0 = std::chrono::steady_clock::now();
+  StaticSettleSummary r;
+  const FaceModel& m = w.model;
+  apply_controls(m, w.rig, controls, *state);
+  SimState& s = *state;
+  const std::vector<Index>& mob = m.mobile_nodes;
+  const Index nm = static_cast<Index>(mob.size());
+  const Index n = 3 * nm;
+  ForceBuffers fb = make_force_buffers(m);
+  Matrix3X f(3, m.n_nodes);
+  // diagonal preconditioner: the small-strain stiffness gathered at each node
+  Eigen::VectorXd stiff = Eigen::VectorXd::Zero(m.n_nodes);
+  for (Index k = 0; k < m.n_springs; ++k) {
+    stiff[m.spring_i[k]] += m.spring_alpha[k];
+    stiff[m.spring_j[k]] += m.spring_alpha[k];
+  }
+  for (const DriveNode& d : m.drives) stiff[d.node] += d.stiffness;
+  Eigen::VectorXd dinv(n);
+  for (Index i = 0; i < nm; ++i) dinv.segment<3>(3 * i).setConstant(1.0 / std::max(stiff[mob[i]], 1e-9));
+  auto scatter = [&](const Eigen::VectorXd& x) {
+    for (Index i = 0; i < nm; ++i) s.x.col(mob[i]) = x.segment<3>(3 * i);
+  };
+  // energy and gradient (= minus the static force) at x
+  auto eval = [&](const Eigen::VectorXd& x, Eigen::VectorXd* g) {
+    scatter(x);
+    ++r.evaluations;
+    static_forces(m, s.x.data(), s.drive_target.data(), f.data(), fb);
+    g->resize(n);
+    for (Index i = 0; i < nm; ++i) g->segment<3>(3 * i) = -f.col(mob[i]);
+    return potential_energy(m, s.x.data(), s.drive_target.data());
+  };
+  auto max_force = [&](const Eigen::VectorXd& g) {
+    Real worst = 0;
+    for (Index i = 0; i < nm; ++i) worst = std::max(worst, g.segment<3>(3 * i).norm());
+    return worst;
+  };
+  Eigen::VectorXd x(n), g, xn, gn;
+  for (Index i = 0; i < nm; ++i) x.segment<3>(3 * i) = s.x.col(mob[i]);
+  Real e = eval(x, &g);
+  constexpr int kMemory = 12;
+  std::deque<Eigen::VectorXd> S, Y;
+  std::deque<Real> rho;
+  std::vector<Real> alpha(kMemory);
+  for (int it = 0; it < max_iterations; ++it) {
+    r.max_force = max_force(g);
+    if (r.max_force < tol_force) {
+      r.converged = true;
+      break;
+    }
+    // two-loop recursion with the scaled diagonal as the initial inverse Hessian
+    Eigen::VectorXd q = g;
+    for (int k = static_cast<int>(S.size()) - 1; k >= 0; --k) {
+      alpha[static_cast<std::size_t>(k)] = rho[static_cast<std::size_t>(k)] * S[static_cast<std::size_t>(k)].dot(q);
+      q -= alpha[static_cast<std::size_t>(k)] * Y[static_cast<std::size_t>(k)];
+    }
+    if (!S.empty()) {
+      const Real gamma = S.back().dot(Y.back()) / Y.back().dot(dinv.cwiseProduct(Y.back()));
+      q = gamma * dinv.cwiseProduct(q);
+    } else {
+      q = dinv.cwiseProduct(q);
+    }
+    for (std::size_t k = 0; k < S.size(); ++k) {
+      const Real b = rho[k] * Y[k].dot(q);
+      q += S[k] * (alpha[k] - b);
+    }
+    Eigen::VectorXd d = -q;
+    Real gd = g.dot(d);
+    if (!(gd < 0)) {  // not a descent direction: restart from the preconditioned gradient
+      d = -dinv.cwiseProduct(g);
+      gd = g.dot(d);
+      S.clear();
+      Y.clear();
+      rho.clear();
+    }
+    // backtracking (Armijo) line search
+    Real t = 1, en = e;
+    bool accepted = false;
+    for (int ls = 0; ls < 40; ++ls) {
+      xn = x + t * d;
+      en = eval(xn, &gn);
+      if (en <= e + 1e-4 * t * gd) {
+        accepted = true;
+        break;
+      }
+      t *= 0.5;
+    }
+    if (!accepted) break;
+    Eigen::VectorXd sv = xn - x, yv = gn - g;
+    const Real sy = sv.dot(yv);
+    if (sy > 1e-18) {
+      S.push_back(std::move(sv));
+      Y.push_back(std::move(yv));
+      rho.push_back(1.0 / sy);
+      if (static_cast<int>(S.size()) > kMemory) {
+        S.pop_front();
+        Y.pop_front();
+        rho.pop_front();
+      }
+    }
+    x.swap(xn);
+    g.swap(gn);
+    e = en;
+    r.iterations = it + 1;
+  }
+  r.max_force = max_force(g);
+  r.converged = r.max_force < tol_force;
+  scatter(x);
+  s.v.setZero();
+  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return r;
+}
+
+// ---------------------------------------------------------------- view and make-up
+
+AnalysisView default_analysis_view(const World& w, int width, int height) {
+  AnalysisView v;
+  Vec3 centre;
+  Real size = 1;
+  bounding_centre_and_size(w.model.surface.vertices, &centre, &size);
+  Status s;
+  v.camera = camera_preset("frontal", centre, size, &s);
+  v.width = width;
+  v.height = height;
+  return v;
+}
+
+Matrix2X project_points(const AnalysisView& v, const Matrix3X& p) {
+  Matrix2X out(2, p.cols());
+  for (Index i = 0; i < p.cols(); ++i)
+    out.col(i) = project_to_pixel(v.camera, v.width, v.height, p.col(i)) - Eigen::Vector2d(0.5, 0.5);
+  return out;
+}
+
+Eigen::Vector2d head_centre(const World& w, const AnalysisView& v) {
+  Vec3 centre;
+  Real size = 1;
+  bounding_centre_and_size(w.model.surface.vertices, &centre, &size);
+  Matrix3X c(3, 1);
+  c.col(0) = centre;
+  return project_points(v, c).col(0);
+}
+
+Status make_makeup(const World& w, Makeup* out) {
+  if (w.scene.kind != SceneKind::face || w.model.n_surface != 468 || w.scene.refine != 0)
+    return Status::error("the analysis needs the default face (the 468-vertex MediaPipe mesh without refinement); scene '" +
+                         w.scene.name + "' has " + std::to_string(w.model.n_surface) + " surface vertices");
+  out->regions = mediapipe_makeup_regions();
+  if (Status s = makeup_outlines(w.model.surface.triangles, w.model.n_surface, out->regions, &out->outlines); !s) return s;
+  const Vec3 skin = default_render_options().skin.diffuse;
+  return paint_surface(w.model.surface.triangles, w.model.n_surface, out->regions, skin, &out->painted);
+}
+
+std::vector<FeatureContour> project_outlines(const World& w, const Makeup& mk, const AnalysisView& v, const SimState& s) {
+  const Matrix3X x = surface_positions(w.model, s);
+  std::vector<FeatureContour> out;
+  for (const RegionOutline& o : mk.outlines) {
+    FeatureContour c;
+    c.name = o.name;
+    c.closed = o.closed;
+    c.points = project_points(v, outline_positions(o, x));
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- rendering
+
+AnalysisRenderer::AnalysisRenderer(const World& w, const Makeup* mk, const AnalysisView& v, int supersample)
+    : world_(w), makeup_(mk), view_(v) {
+  options_ = default_render_options();
+  options_.supersample = supersample;
+  if (w.model.n_surface == 468 && w.scene.kind == SceneKind::face && w.scene.refine == 0) {
+    Status s;
+    decor_ = make_face_decor(w.model.surface.vertices, mediapipe_face_feature_ids(), &s);
+    has_decor_ = s.ok;
+    if (has_decor_ && w.model.has_jaw) {
+      decor_.jaw_pivot = w.model.jaw_pivot;
+      decor_.jaw_axis = w.model.jaw_axis;
+    }
+  }
+  Status s;
+  renderer_ = Renderer::create("osmesa", &s);
+  if (!renderer_) throw UsageError{"cannot start off-screen rendering: " + s.message};
+}
+
+Status AnalysisRenderer::draw(const SimState& state, const Controls& controls, bool painted, int scale, Image* out) {
+  const FaceModel& m = world_.model;
+  positions_ = state.x.leftCols(m.n_surface);
+  RenderScene scene;
+  scene.camera = view_.camera;
+  if (has_decor_) {
+    scene.decor = decor_;
+    scene.decor.jaw_angle_deg = controls.jaw_deg;
+  }
+  if (painted && makeup_) {
+    painted_positions(makeup_->painted, positions_, &painted_positions_);
+    scene.surfaces.push_back(SurfaceLayer{&painted_positions_, &makeup_->painted.triangles, &makeup_->painted.colours,
+                                          std::nullopt, has_decor_});
+  } else {
+    scene.surfaces.push_back(SurfaceLayer{&positions_, &m.surface.triangles, nullptr, std::nullopt, has_decor_});
+  }
+  RenderOptions o = options_;
+  o.width = view_.width * scale;
+  o.height = view_.height * scale;
+  return renderer_->render(scene, o, out);
+}
+
+Status render_synthetic_frame(AnalysisRenderer& r, const AnalysisView& v, const SimState& state, const Controls& controls,
+                              const HeadPose& pose, const Eigen::Vector2d& centre, Real blur_sigma, Real noise_sigma,
+                              unsigned seed, cv::Mat* grey) {
+  Image big;
+  if (Status s = r.draw(state, controls, true, 2, &big); !s) return s;
+  cv::Mat rgb(big.height, big.width, CV_8UC3, big.rgb.data());
+  cv::Mat moved;
+  if (pose.tx != 0 || pose.ty != 0 || pose.roll_deg != 0) {
+    // the pose in final-image pixel indices maps to the 2x image as: same rotation, centre 2c + 1/2, translation 2t
+    const Real a = pose.roll_deg * 3.14159265358979323846 / 180.0;
+    const Eigen::Vector2d c2 = 2 * centre + Eigen::Vector2d(0.5, 0.5);
+    Eigen::Matrix2d R;
+    R << std::cos(a), std::sin(a), -std::sin(a), std::cos(a);
+    const Eigen::Vector2d off = c2 + 2 * Eigen::Vector2d(pose.tx, pose.ty) - R * c2;
+    cv::Mat M = (cv::Mat_<double>(2, 3) << R(0, 0), R(0, 1), off.x(), R(1, 0), R(1, 1), off.y());
+    const Vec3 bg = default_render_options().background * 255.0;
+    cv::warpAffine(rgb, moved, M, rgb.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(bg.x(), bg.y(), bg.z()));
+  } else {
+    moved = rgb;
+  }
+  cv::Mat small;
+  cv::resize(moved, small, cv::Size(v.width, v.height), 0, 0, cv::INTER_AREA);
+  cv::cvtColor(small, *grey, cv::COLOR_RGB2GRAY);
+  degrade_image(grey, blur_sigma, noise_sigma, seed);
+  return Status::success();
+}
+
+// ---------------------------------------------------------------- response table
+
+std::vector<EstimatorParameter> estimator_parameters(const World& w) {
+  std::vector<EstimatorParameter> p;
+  for (const std::string& name : w.rig.names) p.push_back({name, 0.0, 1.0, false});
+  if (w.rig.jaw.enabled) p.push_back({"jaw_deg", w.rig.jaw.min_deg, w.rig.jaw.max_deg, true});
+  return p;
+}
+
+namespace {
+
+// fixed arc-length samples along a polyline: (segment start index, fraction) per sample
+void arc_samples(const Matrix2X& poly, bool closed, Real spacing, std::vector<Index>* seg, std::vector<Real>* frac) {
+  const Index n = poly.cols();
+  const Index segs = closed ? n : n - 1;
+  Real total = 0;
+  std::vector<Real> len(static_cast<std::size_t>(segs));
+  for (Index i = 0; i < segs; ++i) {
+    len[static_cast<std::size_t>(i)] = (poly.col((i + 1) % n) - poly.col(i)).norm();
+    total += len[static_cast<std::size_t>(i)];
+  }
+  const Index count = std::max<Index>(closed ? 3 : 2, static_cast<Index>(std::lround(total / spacing)));
+  const Real step = total / static_cast<Real>(closed ? count : count - 1);
+  Index i = 0;
+  Real start = 0;
+  for (Index k = 0; k < count; ++k) {
+    const Real at = std::min(k * step, total);
+    while (i < segs - 1 && start + len[static_cast<std::size_t>(i)] < at) {
+      start += len[static_cast<std::size_t>(i)];
+      ++i;
+    }
+    const Real l = len[static_cast<std::size_t>(i)];
+    seg->push_back(i);
+    frac->push_back(l > 0 ? std::clamp((at - start) / l, 0.0, 1.0) : 0.0);
+  }
+}
+
+Matrix2X apply_samples(const std::vector<Index>& seg, const std::vector<Real>& frac, const Matrix2X& poly) {
+  const Index n = poly.cols();
+  Matrix2X out(2, static_cast<Index>(seg.size()));
+  for (std::size_t k = 0; k < seg.size(); ++k) {
+    const Index i = seg[k];
+    out.col(static_cast<Index>(k)) = (1 - frac[k]) * poly.col(i) + frac[k] * poly.col((i + 1) % n);
+  }
+  return out;
+}
+
+}  // namespace
+
+ResponseSampling response_sampling(const World& w, const Makeup& mk, const AnalysisView& v, Real spacing) {
+  ResponseSampling s;
+  const SimState rest = make_rest_state(w.model);
+  for (const FeatureContour& c : project_outlines(w, mk, v, rest)) {
+    s.segment.emplace_back();
+    s.fraction.emplace_back();
+    arc_samples(c.points, c.closed, spacing, &s.segment.back(), &s.fraction.back());
+  }
+  return s;
+}
+
+std::vector<Matrix2X> sampled_outlines(const World& w, const Makeup& mk, const AnalysisView& v,
+                                       const ResponseSampling& sampling, const SimState& state) {
+  std::vector<Matrix2X> out;
+  const std::vector<FeatureContour> o = project_outlines(w, mk, v, state);
+  for (std::size_t k = 0; k < o.size() && k < sampling.segment.size(); ++k)
+    out.push_back(apply_samples(sampling.segment[k], sampling.fraction[k], o[k].points));
+  return out;
+}
+
+Status build_feature_response(const World& w, const Makeup& mk, const AnalysisView& v, const ResponseSampling& sampling,
+                              FeatureResponse* out, const std::function<void(int, int)>& progress) {
+  FeatureResponse r;
+  r.params = estimator_parameters(w);
+  r.width = v.width;
+  r.height = v.height;
+  r.head_centre = head_centre(w, v);
+  const std::size_t P = r.params.size();
+  SimState rest = make_rest_state(w.model);
+  Controls zero;
+  zero.contraction.assign(static_cast<std::size_t>(w.rig.n_muscles()), 0.0);
+  const StaticSettleSummary s0 = settle_static(w, zero, &rest);
+  if (!s0.converged) return Status::error("the relaxed face did not settle (residual force " + std::to_string(s0.max_force) + ")");
+  const std::vector<Matrix2X> rest_points = sampled_outlines(w, mk, v, sampling, rest);
+  for (std::size_t k = 0; k < rest_points.size(); ++k) {
+    ResponseContour rc;
+    rc.name = mk.outlines[k].name;
+    rc.closed = mk.outlines[k].closed;
+    rc.rest = rest_points[k];
+    rc.linear.resize(P);
+    rc.quadratic.resize(P);
+    r.contours.push_back(std::move(rc));
+  }
+  const int total = static_cast<int>(2 * P);
+  int done = 0;
+  for (std::size_t p = 0; p < P; ++p) {
+    const EstimatorParameter& par = r.params[p];
+    const Real c1 = par.is_jaw ? 8.0 : 0.5 * par.upper;
+    const Real c2 = par.is_jaw ? 16.0 : par.upper;
+    SimState s = rest;
+    std::vector<Matrix2X> level[2];
+    for (int l = 0; l < 2; ++l) {
+      Controls c = zero;
+      if (par.is_jaw) c.jaw_deg = l == 0 ? c1 : c2;
+      else c.contraction[p] = l == 0 ? c1 : c2;
+      const StaticSettleSummary ss = settle_static(w, c, &s);
+      if (!ss.converged)
+        return Status::error("the model did not settle with " + par.name + " at " + std::to_string(l == 0 ? c1 : c2) +
+                             " (residual force " + std::to_string(ss.max_force) + ")");
+      level[l] = sampled_outlines(w, mk, v, sampling, s);
+      ++done;
+      if (progress) progress(done, total);
+    }
+    for (std::size_t k = 0; k < r.contours.size(); ++k)
+      fit_quadratic_response(r.contours[k].rest, level[0][k], level[1][k], c1, c2, &r.contours[k].linear[p],
+                             &r.contours[k].quadratic[p]);
+  }
+  *out = std::move(r);
+  return Status::success();
+}
+
+}  // namespace physface

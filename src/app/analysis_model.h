@@ -1,0 +1,119 @@
+#pragma once
+// The face model's side of the facial analysis (T&W90 §6.5): static equilibria, the make-up, the
+// camera that projects feature outlines into the image, the painted renderer, and the model's
+// precomputed feature response to each muscle. Needs the World and the renderer, so it lives in the
+// app layer; the estimators themselves (physface/analysis/*) see only pixels.
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "physface/analysis/contraction_estimator.h"
+#include "physface/analysis/feature_tracker.h"
+#include "physface/analysis/synthetic.h"
+#include "physface/app/session.h"
+#include "physface/render/camera.h"
+#include "physface/render/renderer.h"
+
+namespace cv {
+class Mat;
+}
+
+namespace physface {
+
+/// What a static settle did.
+struct StaticSettleSummary {
+  int iterations = 0;
+  int evaluations = 0;     // force (and energy) evaluations
+  Real max_force = 0;      // largest residual force on a mobile node at the end
+  bool converged = false;
+  double seconds = 0;
+};
+
+/// The static equilibrium of the model under `controls`, from the positions in *state (a warm
+/// start: the previous frame of a sequence, or the rest state): applies the controls, then
+/// minimises the potential energy (springs, volume, drives, gravity) over the mobile nodes by
+/// L-BFGS with a diagonal (stiffness) preconditioner until the largest residual force is below
+/// tol_force. The same equilibrium the damped dynamics settle to (docs/analysis.md: within 1e-4 cm
+/// of a tightly converged RK2 settle on the surprise expression), about 20x faster, which lets
+/// synthetic sequences and the response table settle every frame. Velocities are zeroed.
+StaticSettleSummary settle_static(const World& world, const Controls& controls, SimState* state,
+                                  Real tol_force = 1e-5, int max_iterations = 20000);
+
+/// The camera and image of an analysis: the frontal view of the model (as FaceView frames it).
+struct AnalysisView {
+  Camera camera;
+  int width = 256, height = 256;
+};
+AnalysisView default_analysis_view(const World& world, int width, int height);
+
+/// Image coordinates (the potential's convention: pixel centres at integers) of world points (3 x n).
+Matrix2X project_points(const AnalysisView& view, const Matrix3X& points);
+
+/// The make-up of a World's face: regions, outlines and the painted surface. Fails unless the scene
+/// is the default face (468-vertex MediaPipe mesh, no refinement).
+struct Makeup {
+  std::vector<MakeupRegion> regions;
+  std::vector<RegionOutline> outlines;
+  PaintedSurface painted;
+};
+Status make_makeup(const World& world, Makeup* out);
+
+/// The projected outline of every painted region for a state (no head motion).
+std::vector<FeatureContour> project_outlines(const World& world, const Makeup& makeup, const AnalysisView& view,
+                                             const SimState& state);
+
+/// Draws the face with or without make-up into 8-bit images; the GL context is created once.
+class AnalysisRenderer {
+ public:
+  /// Throws UsageError when OSMesa cannot start.
+  AnalysisRenderer(const World& world, const Makeup* makeup, const AnalysisView& view, int supersample = 2);
+  /// Draws at `scale` x the view's size (1 or 2), painted or bare skin.
+  Status draw(const SimState& state, const Controls& controls, bool painted, int scale, Image* out);
+
+ private:
+  const World& world_;
+  const Makeup* makeup_;
+  AnalysisView view_;
+  std::unique_ptr<Renderer> renderer_;
+  RenderOptions options_;
+  FaceDecor decor_;
+  bool has_decor_ = false;
+  Matrix3X positions_, painted_positions_;
+};
+
+/// A synthetic frame at the view's size: rendered painted at 2x, moved by the head pose (image
+/// warp about `head_centre`), box-filtered down, converted to grey, then blurred and noised.
+Status render_synthetic_frame(AnalysisRenderer& renderer, const AnalysisView& view, const SimState& state,
+                              const Controls& controls, const HeadPose& pose, const Eigen::Vector2d& head_centre,
+                              Real blur_sigma, Real noise_sigma, unsigned seed, cv::Mat* grey);
+
+/// The head rotation centre of a view: the projected centre of the face's bounds.
+Eigen::Vector2d head_centre(const World& world, const AnalysisView& view);
+
+/// Parameters the estimators solve for: every muscle of the rig (0..1) and the jaw (degrees).
+std::vector<EstimatorParameter> estimator_parameters(const World& world);
+
+/// How the response's outline points derive from the projected region outlines: per contour, per
+/// point, the outline segment it lies on and its fraction along it (fixed at rest).
+struct ResponseSampling {
+  std::vector<std::vector<Index>> segment;
+  std::vector<std::vector<Real>> fraction;
+};
+
+/// The sampling of the relaxed model's outlines at `spacing` px.
+ResponseSampling response_sampling(const World& world, const Makeup& makeup, const AnalysisView& view,
+                                   Real spacing = 1.0);
+
+/// The response contours' points (one 2 x K block per contour) of the model in `state`.
+std::vector<Matrix2X> sampled_outlines(const World& world, const Makeup& makeup, const AnalysisView& view,
+                                       const ResponseSampling& sampling, const SimState& state);
+
+/// The model's feature response (contraction_estimator.h): every parameter settled alone at two
+/// levels (half and all of its range; the jaw at 8 and 16 degrees), projected, outlines sampled
+/// as response_sampling() says. `progress(done, total)` is called after each settle.
+Status build_feature_response(const World& world, const Makeup& makeup, const AnalysisView& view,
+                              const ResponseSampling& sampling, FeatureResponse* out,
+                              const std::function<void(int, int)>& progress = {});
+
+}  // namespace physface

@@ -1,0 +1,224 @@
+// Work-precision and stability suites. Everything is measured in the same run: the reference
+// solutions (RK4 at a dt 16x below the smallest swept one, and a tightly converged equilibrium)
+// and every integrator's error and wall time.
+#include "app/bench_accuracy.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+namespace physface {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double seconds_since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+const std::vector<Integrator> kIntegrators = {Integrator::explicit_euler, Integrator::euler, Integrator::symplectic_euler,
+                                              Integrator::rk2_midpoint,   Integrator::rk2_heun, Integrator::rk4,
+                                              Integrator::implicit_euler};
+
+// the scenario of a scene: what is switched on at t = 0
+ControlRequest scenario(const World& w) {
+  ControlRequest r;
+  if (w.scene.kind == SceneKind::patch && w.rig.find("patch_muscle") >= 0) r.muscles.push_back({"patch_muscle", 0.8});
+  if (w.scene.kind == SceneKind::face && w.facs.find_expression("happiness")) r.expressions.push_back({"happiness", 1.0});
+  return r;
+}
+
+SimState start_state(const World& w, const Controls& c) {
+  SimState s = make_rest_state(w.model);
+  apply_controls(w.model, w.rig, c, s);
+  return s;
+}
+
+// integrates to time T; false if the watchdog stopped it
+bool trajectory(const World& w, const Controls& c, Integrator integ, Real dt, Real T, SimState* out, double* wall) {
+  SimOptions opt = w.scene.sim;
+  opt.integrator = integ;
+  opt.dt = dt;
+  opt.linear_solver = LinearSolver::ldlt;
+  *out = start_state(w, c);
+  SimScratch scr = make_scratch(w.model);
+  WatchdogReport r;
+  const auto t0 = Clock::now();
+  const bool ok = run_for(w.model, opt, w.scene.watchdog, T, *out, scr, &r);
+  *wall = seconds_since(t0);
+  return ok;
+}
+
+// largest dt in [lo, hi] for which a run to T stays stable (bisection in log dt)
+Real largest_stable_dt(const World& w, const Controls& c, Integrator integ, Real T, Real lo, Real hi, int iterations) {
+  SimState s;
+  double wall;
+  if (trajectory(w, c, integ, hi, T, &s, &wall)) return hi;
+  if (!trajectory(w, c, integ, lo, T, &s, &wall)) return 0;
+  for (int k = 0; k < iterations; ++k) {
+    const Real mid = std::sqrt(lo * hi);
+    if (trajectory(w, c, integ, mid, T, &s, &wall)) lo = mid;
+    else hi = mid;
+  }
+  return lo;
+}
+
+std::string fmt(double v, int precision = 3) {
+  std::ostringstream o;
+  o << std::setprecision(precision) << v;
+  return o.str();
+}
+
+bool have_gnuplot() { return std::system("command -v gnuplot > /dev/null 2>&1") == 0; }
+
+}  // namespace
+
+std::string run_work_precision(const AccuracyOptions& opt) {
+  std::ofstream csv(fs::path(opt.out_dir) / "work_precision.csv");
+  csv << "scene,integrator,dt,traj_max_rel,traj_rms_rel,wall_to_T_s,eq_max_rel,wall_to_eq_s,eq_steps\n";
+  std::ostringstream md;
+  md << "## Work-precision\n\n";
+  const int n_dt = opt.quick ? 3 : 5;
+  for (const auto& scene : opt.scenes) {
+    World w;
+    if (Status s = load_world(scene, {}, &w); !s) throw UsageError{s.message};
+    Controls c;
+    if (Status s = resolve_controls(w.rig, w.facs, scenario(w), &c); !s) throw UsageError{s.message};
+    const Real T = opt.quick ? 0.5 : 2.0, size = w.model.size();
+    // each integrator's sweep starts at its own largest stable dt (measured, capped at 4x the scene's)
+    const Real cap = 4 * w.scene.sim.dt;
+    std::vector<Real> dt_max;
+    Real dt_min = cap;
+    for (Integrator integ : kIntegrators) {
+      const Real d = integ == Integrator::implicit_euler ? cap : largest_stable_dt(w, c, integ, T, cap / 256, cap, 6);
+      dt_max.push_back(d);
+      if (d > 0) dt_min = std::min(dt_min, d / std::pow(2.0, n_dt - 1));
+    }
+    // references: RK4 at dt_min / 16 to T, and a tightly converged equilibrium
+    SimState ref;
+    double wall;
+    trajectory(w, c, Integrator::rk4, dt_min / 16, T, &ref, &wall);
+    SimState eq_ref = start_state(w, c);
+    {
+      SimScratch scr = make_scratch(w.model);
+      EquilibriumOptions tight = w.scene.equilibrium;
+      tight.tol_force = 1e-9;
+      tight.tol_speed = 1e-8;
+      tight.max_time = 1e4;
+      run_to_equilibrium(w.model, w.scene.sim, tight, w.scene.watchdog, eq_ref, scr);
+    }
+    md << "### " << scene << " (T = " << T << ", errors relative to the model size " << fmt(size) << ")\n\n"
+       << "| integrator | dt | trajectory error (max) | wall to T (s) | equilibrium error (max) | wall to equilibrium (s) | order (measured / theory) |\n"
+       << "|---|---:|---:|---:|---:|---:|---|\n";
+    for (std::size_t i = 0; i < kIntegrators.size(); ++i) {
+      const Integrator integ = kIntegrators[i];
+      if (dt_max[i] <= 0) continue;
+      std::vector<double> dts, errs;
+      for (int k = 0; k < n_dt; ++k) {
+        const Real dt = dt_max[i] / std::pow(2.0, k);
+        SimState s;
+        double wall_T = 0;
+        const bool ok = trajectory(w, c, integ, dt, T, &s, &wall_T);
+        double traj_max = NAN, traj_rms = NAN;
+        if (ok) {
+          const Matrix3X d = s.x - ref.x;
+          traj_max = d.colwise().norm().maxCoeff() / size;
+          traj_rms = std::sqrt(d.squaredNorm() / d.cols()) / size;
+          dts.push_back(dt);
+          errs.push_back(traj_max);
+        }
+        // time to equilibrium within the scene's tolerance, and the distance from the reference
+        SimOptions so = w.scene.sim;
+        so.integrator = integ;
+        so.dt = dt;
+        so.linear_solver = LinearSolver::ldlt;
+        SimState e = start_state(w, c);
+        SimScratch scr = make_scratch(w.model);
+        const auto t0 = Clock::now();
+        const EquilibriumSummary sum = run_to_equilibrium(w.model, so, w.scene.equilibrium, w.scene.watchdog, e, scr);
+        const double wall_eq = seconds_since(t0);
+        const double eq_err = sum.usable() ? (e.x - eq_ref.x).colwise().norm().maxCoeff() / size : NAN;
+        csv << scene << "," << integrator_name(integ) << "," << dt << "," << traj_max << "," << traj_rms << "," << wall_T << ","
+            << eq_err << "," << wall_eq << "," << sum.steps << "\n";
+        std::string order;
+        if (k == n_dt - 1 && errs.size() >= 2) {
+          const double p = std::log(errs[errs.size() - 2] / errs.back()) / std::log(dts[dts.size() - 2] / dts.back());
+          const int theory = integ == Integrator::rk4 ? 4 : (integ == Integrator::rk2_midpoint || integ == Integrator::rk2_heun) ? 2 : 1;
+          order = fmt(p, 2) + " / " + std::to_string(theory);
+        }
+        md << "| " << integrator_name(integ) << " | " << fmt(dt) << " | " << (ok ? fmt(traj_max) : "diverged") << " | "
+           << fmt(wall_T) << " | " << (sum.usable() ? fmt(eq_err) : "-") << " | " << fmt(wall_eq) << " | " << order << " |\n";
+      }
+    }
+    md << "\n";
+  }
+  csv.close();
+  if (have_gnuplot()) {
+    const fs::path dir(opt.out_dir);
+    std::ofstream gp(dir / "work_precision.gp");
+    gp << "set datafile separator ','\nset terminal pngcairo size 1400,500\nset output '" << (dir / "work_precision.png").string()
+       << "'\nset logscale xy\nset xlabel 'wall time to T (s)'\nset ylabel 'trajectory error / model size'\nset key outside\n"
+       << "set multiplot layout 1," << opt.scenes.size() << "\n";
+    for (const auto& scene : opt.scenes) {
+      gp << "set title '" << scene << "'\nplot ";
+      for (std::size_t i = 0; i < kIntegrators.size(); ++i)
+        gp << (i ? ", " : "") << "'" << (dir / "work_precision.csv").string() << "' using ($1 eq '" << scene << "' && $2 eq '"
+           << integrator_name(kIntegrators[i]) << "' ? $6 : 1/0):4 with linespoints title '" << integrator_name(kIntegrators[i]) << "'";
+      gp << "\n";
+    }
+    gp << "unset multiplot\n";
+    gp.close();
+    if (std::system(("gnuplot '" + (dir / "work_precision.gp").string() + "' 2>/dev/null").c_str()) == 0)
+      md << "![work-precision](work_precision.png)\n\n";
+  }
+  std::ofstream(fs::path(opt.out_dir) / "work_precision.md") << md.str();
+  return md.str();
+}
+
+std::string run_stability_map(const AccuracyOptions& opt) {
+  std::ofstream csv(fs::path(opt.out_dir) / "stability.csv");
+  csv << "integrator,beta_over_alpha,volume,largest_stable_dt\n";
+  std::ostringstream md;
+  md << "## Stability map (patch scene, largest stable dt by bisection; watchdog = divergence)\n\n";
+  const std::vector<double> ratios = opt.quick ? std::vector<double>{1, 100, 1e4} : std::vector<double>{1, 10, 100, 1e3, 1e4};
+  const std::vector<double> volumes = opt.quick ? std::vector<double>{0, 10} : std::vector<double>{0, 1, 10, 100};
+  md << "| integrator | volume k_v |";
+  for (double r : ratios) md << " beta/alpha = " << fmt(r) << " |";
+  md << "\n|---|---:|";
+  for (std::size_t i = 0; i < ratios.size(); ++i) md << "---:|";
+  md << "\n";
+  for (Integrator integ : kIntegrators) {
+    for (double vol : volumes) {
+      md << "| " << integrator_name(integ) << " | " << vol << " |";
+      for (double r : ratios) {
+        std::vector<std::string> o;
+        // stretched start: the knee at 5% strain so beta is active
+        for (const char* layer : {"epidermis", "dermis", "subcutaneous", "muscle"}) {
+          o.push_back(std::string("lattice.") + layer + ".beta=" + fmt(r * (std::string(layer) == "subcutaneous" ? 0.15 : 0.49), 6));
+          o.push_back(std::string("lattice.") + layer + ".alpha=" + fmt(std::string(layer) == "subcutaneous" ? 0.15 : 0.49, 6));
+          o.push_back(std::string("lattice.") + layer + ".strain_knee=0.05");
+        }
+        o.push_back("lattice.dermis.volume=" + fmt(vol));
+        o.push_back("lattice.subcutaneous.volume=" + fmt(vol));
+        World w;
+        if (Status s = load_world("patch", o, &w); !s) throw UsageError{s.message};
+        Controls c;
+        resolve_controls(w.rig, w.facs, scenario(w), &c);
+        const Real dt = largest_stable_dt(w, c, integ, opt.quick ? 1.0 : 4.0, 1e-5, 0.5, opt.quick ? 6 : 10);
+        csv << integrator_name(integ) << "," << r << "," << vol << "," << dt << "\n";
+        md << " " << (dt >= 0.5 ? ">= 0.5" : fmt(dt)) << " |";
+      }
+      md << "\n";
+    }
+  }
+  csv.close();
+  std::ofstream(fs::path(opt.out_dir) / "stability.md") << md.str();
+  return md.str();
+}
+
+}  // namespace physface
