@@ -89,13 +89,20 @@ std::string run_work_precision(const AccuracyOptions& opt) {
     if (Status s = load_world(scene, {}, &w); !s) throw UsageError{s.message};
     Controls c;
     if (Status s = resolve_controls(w.rig, w.facs, scenario(w), &c); !s) throw UsageError{s.message};
-    const Real T = opt.quick ? 0.5 : 2.0, size = w.model.size();
-    // each integrator's sweep starts at its own largest stable dt (measured, capped at 4x the scene's)
+    // every dt is cap / 2^k, so each run lands exactly on T; each integrator's sweep starts at its
+    // largest stable dt of that ladder (measured, not assumed)
     const Real cap = 4 * w.scene.sim.dt;
+    const Real T = cap * (opt.quick ? 8 : 32), size = w.model.size();
     std::vector<Real> dt_max;
     Real dt_min = cap;
     for (Integrator integ : kIntegrators) {
-      const Real d = integ == Integrator::implicit_euler ? cap : largest_stable_dt(w, c, integ, T, cap / 256, cap, 6);
+      Real d = 0;
+      for (int k = 0; k < 8 && d == 0; ++k) {
+        SimState probe;
+        double w_probe;
+        if (integ == Integrator::implicit_euler || trajectory(w, c, integ, cap / std::pow(2.0, k), T, &probe, &w_probe))
+          d = cap / std::pow(2.0, k);
+      }
       dt_max.push_back(d);
       if (d > 0) dt_min = std::min(dt_min, d / std::pow(2.0, n_dt - 1));
     }
