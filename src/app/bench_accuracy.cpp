@@ -168,13 +168,13 @@ std::string run_work_precision(const AccuracyOptions& opt) {
   if (have_gnuplot()) {
     const fs::path dir(opt.out_dir);
     std::ofstream gp(dir / "work_precision.gp");
-    gp << "set datafile separator ','\nset terminal pngcairo size 1400,500\nset output '" << (dir / "work_precision.png").string()
-       << "'\nset logscale xy\nset xlabel 'wall time to T (s)'\nset ylabel 'trajectory error / model size'\nset key outside\n"
+    gp << "set datafile separator ','\nset terminal pngcairo size 1500,560 font ',10'\nset output '" << (dir / "work_precision.png").string()
+       << "'\nset logscale xy\nset xlabel 'wall time to T (s)'\nset ylabel 'trajectory error / model size'\nset key top right font ',8'\nset format x '10^{%L}'\nset format y '10^{%L}'\n"
        << "set multiplot layout 1," << opt.scenes.size() << "\n";
     for (const auto& scene : opt.scenes) {
       gp << "set title '" << scene << "'\nplot ";
       for (std::size_t i = 0; i < kIntegrators.size(); ++i)
-        gp << (i ? ", " : "") << "'" << (dir / "work_precision.csv").string() << "' using ($1 eq '" << scene << "' && $2 eq '"
+        gp << (i ? ", " : "") << "'" << (dir / "work_precision.csv").string() << "' using (strcol(1) eq '" << scene << "' && strcol(2) eq '"
            << integrator_name(kIntegrators[i]) << "' ? $6 : 1/0):4 with linespoints title '" << integrator_name(kIntegrators[i]) << "'";
       gp << "\n";
     }
