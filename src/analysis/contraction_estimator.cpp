@@ -93,6 +93,8 @@ FeatureResponse registered(const FeatureResponse& r, const Similarity2& s) {
     for (Matrix2X& m : c.linear) m = L * m;
     for (Matrix2X& m : c.quadratic) m = L * m;
   }
+  for (CrossTerm& t : out.cross)
+    for (Matrix2X& m : t.term) m = L * m;
   out.head_centre = s.apply(r.head_centre);
   return out;
 }
@@ -163,7 +165,22 @@ Matrix2X FeatureResponse::predict(std::size_t k, const std::vector<Real>& c) con
     if (v == 0) continue;
     out += rc.linear[p] * v + rc.quadratic[p] * (v * v);
   }
+  for (const CrossTerm& t : cross) {
+    const Real w = c[static_cast<std::size_t>(t.p)] * c[static_cast<std::size_t>(t.q)];
+    if (w != 0 && k < t.term.size()) out += t.term[k] * w;
+  }
   return out;
+}
+
+Eigen::Vector2d FeatureResponse::derivative(std::size_t k, Index j, std::size_t p, const std::vector<Real>& c) const {
+  const ResponseContour& rc = contours[k];
+  Eigen::Vector2d d = rc.linear[p].col(j) + 2 * c[p] * rc.quadratic[p].col(j);
+  for (const CrossTerm& t : cross) {
+    if (k >= t.term.size()) continue;
+    if (static_cast<std::size_t>(t.p) == p) d += t.term[k].col(j) * c[static_cast<std::size_t>(t.q)];
+    else if (static_cast<std::size_t>(t.q) == p) d += t.term[k].col(j) * c[static_cast<std::size_t>(t.p)];
+  }
+  return d;
 }
 
 bool FeatureResponse::is_valid(std::string* why) const {
@@ -186,6 +203,12 @@ bool FeatureResponse::is_valid(std::string* why) const {
           !c.quadratic[p].allFinite())
         return fail("contour " + c.name + ": response to " + params[p].name + " malformed");
   }
+  for (const CrossTerm& t : cross) {
+    if (t.p < 0 || t.q <= t.p || t.q >= static_cast<Index>(params.size())) return fail("cross term: bad parameter pair");
+    if (t.term.size() != contours.size()) return fail("cross term: one block per contour expected");
+    for (std::size_t k = 0; k < contours.size(); ++k)
+      if (t.term[k].cols() != contours[k].rest.cols() || !t.term[k].allFinite()) return fail("cross term: malformed block");
+  }
   return true;
 }
 
@@ -200,6 +223,12 @@ void fit_quadratic_response(const Matrix2X& rest, const Matrix2X& at_c1, const M
 // ---------------------------------------------------------------- geometry helpers
 
 Eigen::Vector2d Similarity2::apply(const Eigen::Vector2d& p) const { return linear() * p + t; }
+
+Matrix2X Similarity2::apply_to(const Matrix2X& points) const {
+  Matrix2X out = linear() * points;
+  out.colwise() += t;
+  return out;
+}
 
 Eigen::Matrix2d Similarity2::linear() const {
   Eigen::Matrix2d R;
@@ -335,8 +364,7 @@ Status ModelEstimator::calibrate(const std::vector<FeatureContour>& contours) {
   return Status::success();
 }
 
-ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& contours,
-                                             const std::vector<Matrix2X>* correction) {
+ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& contours, const LocalModel* local) {
   ContractionEstimate out;
   const Index P = static_cast<Index>(response_.params.size());
   if (!calibrated_) {
@@ -356,6 +384,9 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
   std::vector<const FeatureContour*> tracked;
   for (const ResponseContour& rc : response_.contours) tracked.push_back(find_tracked(contours, rc.name));
   const Eigen::Vector2d centre = response_.head_centre;
+  const bool local_ok = local && local->x_ref.size() == static_cast<std::size_t>(P) &&
+                        local->base.size() == response_.contours.size() &&
+                        local->jacobian.size() == static_cast<std::size_t>(P);
   Real rms = 0;
   // one Gauss-Newton pass from x_ (new closest points every iteration) with L1 weight `sparsity`
   // and the parameters outside `active` held at 0
@@ -375,9 +406,29 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
       for (std::size_t k = 0; k < response_.contours.size(); ++k) {
         if (!tracked[k]) continue;
         const ResponseContour& rc = response_.contours[k];
-        Matrix2X q0 = response_.predict(k, c);
-        if (correction && k < correction->size() && (*correction)[k].cols() == q0.cols())
-          q0 += registration_.linear() * (*correction)[k];
+        // the outline and its derivatives at c: response table, or the local linearisation
+        Matrix2X q0;
+        std::vector<Matrix2X> dq(static_cast<std::size_t>(P));
+        if (local_ok) {
+          q0 = registration_.apply_to(local->base[k]);
+          for (Index p = 0; p < P; ++p) {
+            const std::size_t up = static_cast<std::size_t>(p);
+            const bool fd = !local->jacobian[up].empty();
+            if (fd) dq[up] = registration_.linear() * local->jacobian[up][k];
+            else {
+              dq[up].resize(2, rc.rest.cols());
+              for (Index j = 0; j < rc.rest.cols(); ++j) dq[up].col(j) = response_.derivative(k, j, up, local->x_ref);
+            }
+            q0 += dq[up] * (c[up] - local->x_ref[up]);
+          }
+        } else {
+          q0 = response_.predict(k, c);
+          for (Index p = 0; p < P; ++p) {
+            const std::size_t up = static_cast<std::size_t>(p);
+            dq[up].resize(2, rc.rest.cols());
+            for (Index j = 0; j < rc.rest.cols(); ++j) dq[up].col(j) = response_.derivative(k, j, up, c);
+          }
+        }
         // corners of the outline as predicted now (they sharpen and soften with the expression)
         const std::vector<Real> wk = corner_weights(q0, rc.closed, options_.corner_deg);
         for (Index j = 0; j < rc.rest.cols(); ++j) {
@@ -389,11 +440,7 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
           if (!m.interior || m.distance > options_.max_match_distance) continue;
           const Real r = m.normal.dot(q - m.point) - off;
           Eigen::VectorXd row(P + 3);
-          for (Index p = 0; p < P; ++p) {
-            const Eigen::Vector2d dq = rc.linear[static_cast<std::size_t>(p)].col(j) +
-                                       2 * c[static_cast<std::size_t>(p)] * rc.quadratic[static_cast<std::size_t>(p)].col(j);
-            row[p] = m.normal.dot(R * dq);
-          }
+          for (Index p = 0; p < P; ++p) row[p] = m.normal.dot(R * dq[static_cast<std::size_t>(p)].col(j));
           row[P] = m.normal.x();
           row[P + 1] = m.normal.y();
           row[P + 2] = m.normal.dot(dR * local);
@@ -541,10 +588,21 @@ RuleEstimator::RuleEstimator(const FeatureResponse& response, const EstimatorOpt
       {"frontalis_outer_right", "brow_right", Point::outer},  {"frontalis_inner_left", "brow_left", Point::inner},
       {"frontalis_major_left", "brow_left", Point::centre},   {"frontalis_outer_left", "brow_left", Point::outer},
   };
+  auto contour_index = [&](const std::string& name) -> Index {
+    for (std::size_t k = 0; k < response_.contours.size(); ++k)
+      if (response_.contours[k].name == name) return static_cast<Index>(k);
+    return -1;
+  };
   for (const Spec& s : specs) {
     const Index p = response_.find_param(s.param);
-    if (p < 0 || !response_.find_contour(s.contour)) continue;
-    rules_.push_back({s.contour, s.point, p});
+    const Index k = contour_index(s.contour);
+    if (p < 0 || k < 0) continue;
+    Rule r;
+    r.contour = s.contour;
+    r.point = s.point;
+    r.param = p;
+    r.k = static_cast<std::size_t>(k);
+    rules_.push_back(r);
   }
   // groups: the muscles that share a contour are solved together from that contour's points
   for (std::size_t i = 0; i < rules_.size(); ++i) {
@@ -559,39 +617,84 @@ RuleEstimator::RuleEstimator(const FeatureResponse& response, const EstimatorOpt
     g->params.push_back(rules_[i].param);
   }
   jaw_ = response_.find_param("jaw_deg");
+  const Index chin = contour_index("chin");
+  if (jaw_ >= 0 && chin >= 0) {
+    has_chin_ = true;
+    chin_.contour = "chin";
+    chin_.point = Point::average;
+    chin_.param = jaw_;
+    chin_.k = static_cast<std::size_t>(chin);
+  }
   midline_x_ = response_.head_centre.x();
 }
 
 std::vector<std::string> RuleEstimator::estimated() const {
   std::vector<std::string> out;
   for (const Rule& r : rules_) out.push_back(response_.params[static_cast<std::size_t>(r.param)].name);
-  if (jaw_ >= 0 && response_.find_contour("chin")) out.push_back("jaw_deg");
+  if (has_chin_) out.push_back(response_.params[static_cast<std::size_t>(jaw_)].name);
   return out;
 }
 
-Eigen::Vector2d RuleEstimator::model_point(const Rule& r, const std::vector<Real>& c) const {
-  for (std::size_t k = 0; k < response_.contours.size(); ++k)
-    if (response_.contours[k].name == r.contour)
-      return feature_point(response_.predict(k, c), response_.contours[k].closed, r.point, midline_x_);
-  return Eigen::Vector2d(kNaN, kNaN);
+Status RuleEstimator::make_patch(Rule* r, const std::vector<FeatureContour>& contours) const {
+  const ResponseContour& rc = response_.contours[r->k];
+  r->patch.clear();
+  if (r->point == Point::average) {
+    for (Index j = 0; j < rc.rest.cols(); ++j) r->patch.push_back(j);
+  } else {
+    const Eigen::Vector2d at = feature_point(rc.rest, rc.closed, r->point, midline_x_);
+    for (Index j = 0; j < rc.rest.cols(); ++j)
+      if ((Eigen::Vector2d(rc.rest.col(j)) - at).norm() <= options_.patch_px) r->patch.push_back(j);
+  }
+  if (r->patch.size() < 3) return Status::error("rules: the " + r->contour + " outline has no patch around its feature point");
+  const FeatureContour* t = find_tracked(contours, r->contour);
+  if (!t) return Status::error("rules: no tracked contour '" + r->contour + "'");
+  const std::vector<Real> all = outline_offsets(rc.rest, *t, options_.max_match_distance);
+  r->offset.clear();
+  for (Index j : r->patch) r->offset.push_back(all[static_cast<std::size_t>(j)]);
+  return Status::success();
+}
+
+Eigen::Vector2d RuleEstimator::patch_shift(const Rule& r, const Matrix2X& poly, bool closed,
+                                           const std::vector<Real>* offsets) const {
+  const ResponseContour& rc = response_.contours[r.k];
+  Eigen::Vector2d d = Eigen::Vector2d::Zero();
+  for (int it = 0; it < 6; ++it) {
+    Eigen::Matrix2d H = Eigen::Matrix2d::Zero();
+    Eigen::Vector2d g = Eigen::Vector2d::Zero();
+    for (std::size_t i = 0; i < r.patch.size(); ++i) {
+      const Real off = offsets ? (*offsets)[i] : 0.0;
+      if (!std::isfinite(off)) continue;
+      const Eigen::Vector2d q = Eigen::Vector2d(rc.rest.col(r.patch[i])) + d;
+      const CurveMatch m = closest_on_polyline(poly, closed, q);
+      if (!m.interior || m.distance > options_.max_match_distance) continue;
+      const Real res = m.normal.dot(q - m.point) - off;
+      H += m.normal * m.normal.transpose();
+      g += m.normal * res;
+    }
+    // a patch along a straight stretch leaves its tangent free: a small ridge keeps it at 0 there
+    H.diagonal().array() += 1e-3 * (H.trace() + 1e-9);
+    const Eigen::Vector2d step = -H.ldlt().solve(g);
+    d += step;
+    if (step.norm() < 1e-5) break;
+  }
+  return d;
+}
+
+Eigen::Vector2d RuleEstimator::model_shift(const Rule& r, const std::vector<Real>& c) const {
+  return patch_shift(r, response_.predict(r.k, c), response_.contours[r.k].closed, nullptr);
 }
 
 Status RuleEstimator::calibrate(const std::vector<FeatureContour>& contours) {
   std::string why;
   if (!response_.is_valid(&why)) return Status::error("model response: " + why);
   if (!options_.is_valid(&why)) return Status::error("estimator options: " + why);
-  if (options_.register_first_frame) response_ = registered(response_, register_similarity(response_, contours, options_.max_match_distance));
+  if (options_.register_first_frame)
+    response_ = registered(response_, register_similarity(response_, contours, options_.max_match_distance));
   midline_x_ = response_.head_centre.x();
-  frame0_.clear();
-  for (const Rule& r : rules_) {
-    const FeatureContour* t = find_tracked(contours, r.contour);
-    if (!t) return Status::error("rules: no tracked contour '" + r.contour + "'");
-    frame0_.push_back(feature_point(t->points, t->closed, r.point, midline_x_));
-  }
-  if (jaw_ >= 0) {
-    const FeatureContour* chin = find_tracked(contours, "chin");
-    if (chin) chin0_ = feature_point(chin->points, chin->closed, Point::average, midline_x_);
-  }
+  for (Rule& r : rules_)
+    if (Status s = make_patch(&r, contours); !s) return s;
+  if (has_chin_)
+    if (Status s = make_patch(&chin_, contours); !s) return s;
   // the head frame: the hairline points that no muscle of the model moves
   hair_contour_ = -1;
   stable_hairline_.clear();
@@ -625,28 +728,27 @@ ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& c
   const FeatureContour* hair = find_tracked(contours, "hairline");
   Eigen::Vector3d pose(head_.tx, head_.ty, head_.roll_deg * kPi / 180.0);
   if (hair && stable_hairline_.size() >= 3) {
-    for (int it = 0; it < 5; ++it) {
+    for (int it = 0; it < 6; ++it) {
       const Eigen::Matrix2d R = rotation(pose[2]), dR = rotation_derivative(pose[2]);
-      Eigen::MatrixXd A(stable_hairline_.size(), 3);
-      Eigen::VectorXd b(stable_hairline_.size());
-      Index rows = 0;
+      Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d g = Eigen::Vector3d::Zero();
+      int rows = 0;
       for (Index j : stable_hairline_) {
         const Eigen::Vector2d local = Eigen::Vector2d(hair_rest_.col(j)) - centre;
         const Eigen::Vector2d q = R * local + centre + pose.head<2>();
         const CurveMatch m = closest_on_polyline(hair->points, hair->closed, q);
         if (!m.interior || m.distance > options_.max_match_distance) continue;
-        A.row(rows) << m.normal.x(), m.normal.y(), m.normal.dot(dR * local);
-        b[rows] = -(m.normal.dot(q - m.point) - hair_offset_[static_cast<std::size_t>(j)]);
+        Eigen::Vector3d a(m.normal.x(), m.normal.y(), options_.estimate_head_rotation ? m.normal.dot(dR * local) : 0.0);
+        const Real res = m.normal.dot(q - m.point) - hair_offset_[static_cast<std::size_t>(j)];
+        H += a * a.transpose();
+        g += a * res;
         ++rows;
       }
       if (rows < 3) break;
-      Eigen::MatrixXd Ar = A.topRows(rows);
-      if (!options_.estimate_head_rotation) Ar.col(2).setZero();
-      Eigen::Matrix3d H = Ar.transpose() * Ar;
       H.diagonal().array() += 1e-9 * (1 + H.diagonal().maxCoeff());
-      const Eigen::Vector3d d = H.ldlt().solve(Ar.transpose() * b.head(rows));
+      const Eigen::Vector3d d = -H.ldlt().solve(g);
       pose += d;
-      if (d.cwiseAbs().maxCoeff() < 1e-6) break;
+      if (d.cwiseAbs().maxCoeff() < 1e-7) break;
     }
   }
   head_.tx = pose[0];
@@ -661,70 +763,26 @@ ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& c
     return q;
   };
   std::vector<Real> c(P, 0.0);
-  // 4. jaw rotation from the average position of the chin boss
-  if (jaw_ >= 0) {
-    const FeatureContour* chin = find_tracked(contours, "chin");
-    const ResponseContour* rc = response_.find_contour("chin");
-    if (chin && rc) {
-      const Eigen::Vector2d d = feature_point(to_head(chin->points), chin->closed, Point::average, midline_x_) - chin0_;
-      std::size_t k = 0;
-      while (response_.contours[k].name != "chin") ++k;
-      const Eigen::Vector2d m0 = feature_point(response_.predict(k, c), rc->closed, Point::average, midline_x_);
-      const EstimatorParameter& jp = response_.params[static_cast<std::size_t>(jaw_)];
-      // 1-D Gauss-Newton on |m(j) - m0 - d|^2 within the jaw's range
-      Real j = jp.lower + 0.1 * (jp.upper - jp.lower);
-      for (int it = 0; it < 20; ++it) {
-        const Real h = 0.01 * (jp.upper - jp.lower);
-        std::vector<Real> ca = c, cb = c;
-        ca[static_cast<std::size_t>(jaw_)] = j;
-        cb[static_cast<std::size_t>(jaw_)] = j + h;
-        const Eigen::Vector2d ma = feature_point(response_.predict(k, ca), rc->closed, Point::average, midline_x_) - m0;
-        const Eigen::Vector2d mb = feature_point(response_.predict(k, cb), rc->closed, Point::average, midline_x_) - m0;
-        const Eigen::Vector2d g = (mb - ma) / h;
-        if (g.squaredNorm() < 1e-18) break;
-        const Real step = g.dot(d - ma) / g.squaredNorm();
-        const Real jn = std::clamp(j + step, jp.lower, jp.upper);
-        if (std::abs(jn - j) < 1e-6) {
-          j = jn;
-          break;
-        }
-        j = jn;
-      }
-      c[static_cast<std::size_t>(jaw_)] = j;
-    }
-  }
-  // 1-3. each group's muscles from its points (the jaw's effect on them predicted by the model)
-  Real ss = 0;
-  int nres = 0;
-  for (const Group& g : groups_) {
-    const FeatureContour* t = find_tracked(contours, rules_[g.rules.front()].contour);
-    if (!t) continue;
-    const Matrix2X pts = to_head(t->points);
-    std::vector<Eigen::Vector2d> meas;
-    for (std::size_t ri : g.rules)
-      meas.push_back(feature_point(pts, t->closed, rules_[ri].point, midline_x_) - frame0_[ri]);
-    std::vector<Real> zero(P, 0.0);
-    std::vector<Eigen::Vector2d> base;
-    for (std::size_t ri : g.rules) base.push_back(model_point(rules_[ri], zero));
-    const Index m = static_cast<Index>(g.params.size());
+  // small bounded Gauss-Newton: params `ids` so that the model's patch shifts match `meas`
+  auto fit = [&](const std::vector<const Rule*>& rules, const std::vector<Eigen::Vector2d>& meas,
+                 const std::vector<Index>& ids, Real* ss) {
+    const Index m = static_cast<Index>(ids.size());
     Eigen::VectorXd x(m), lo(m), hi(m);
     for (Index i = 0; i < m; ++i) {
-      x[i] = c[static_cast<std::size_t>(g.params[static_cast<std::size_t>(i)])];
-      lo[i] = response_.params[static_cast<std::size_t>(g.params[static_cast<std::size_t>(i)])].lower;
-      hi[i] = response_.params[static_cast<std::size_t>(g.params[static_cast<std::size_t>(i)])].upper;
+      const EstimatorParameter& par = response_.params[static_cast<std::size_t>(ids[static_cast<std::size_t>(i)])];
+      lo[i] = par.lower;
+      hi[i] = par.upper;
+      x[i] = std::clamp(c[static_cast<std::size_t>(ids[static_cast<std::size_t>(i)])], par.lower, par.upper);
     }
     auto residual = [&](const Eigen::VectorXd& v) {
       std::vector<Real> cc = c;
-      for (Index i = 0; i < m; ++i) cc[static_cast<std::size_t>(g.params[static_cast<std::size_t>(i)])] = v[i];
-      Eigen::VectorXd r(2 * g.rules.size());
-      for (std::size_t q = 0; q < g.rules.size(); ++q) {
-        const Eigen::Vector2d mp = model_point(rules_[g.rules[q]], cc) - base[q];
-        r.segment<2>(2 * static_cast<Index>(q)) = mp - meas[q];
-      }
+      for (Index i = 0; i < m; ++i) cc[static_cast<std::size_t>(ids[static_cast<std::size_t>(i)])] = v[i];
+      Eigen::VectorXd r(2 * static_cast<Index>(rules.size()));
+      for (std::size_t q = 0; q < rules.size(); ++q) r.segment<2>(2 * static_cast<Index>(q)) = model_shift(*rules[q], cc) - meas[q];
       return r;
     };
     Eigen::VectorXd r = residual(x);
-    for (int it = 0; it < 10; ++it) {
+    for (int it = 0; it < 12; ++it) {
       Eigen::MatrixXd J(r.size(), m);
       for (Index i = 0; i < m; ++i) {
         Eigen::VectorXd xp = x;
@@ -735,14 +793,37 @@ ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& c
       Eigen::VectorXd xn = x;
       const Eigen::VectorXd bb = J * x - r;
       bounded_least_squares(J, bb, Eigen::VectorXd::Constant(m, 1e-9), lo, hi, &xn);
-      const Real change = (xn - x).cwiseAbs().maxCoeff();
+      const Real change = ((xn - x).array() / (hi - lo).array()).abs().maxCoeff();
       x = xn;
       r = residual(x);
       if (change < 1e-5) break;
     }
-    for (Index i = 0; i < m; ++i) c[static_cast<std::size_t>(g.params[static_cast<std::size_t>(i)])] = x[i];
-    ss += r.squaredNorm();
-    nres += static_cast<int>(r.size());
+    for (Index i = 0; i < m; ++i) c[static_cast<std::size_t>(ids[static_cast<std::size_t>(i)])] = x[i];
+    *ss += r.squaredNorm();
+    return static_cast<int>(r.size());
+  };
+  Real ss = 0;
+  int nres = 0;
+  // 4. jaw rotation from the (average) position of the chin boss
+  if (has_chin_) {
+    const FeatureContour* chin = find_tracked(contours, "chin");
+    if (chin) {
+      const Eigen::Vector2d d = patch_shift(chin_, to_head(chin->points), chin->closed, &chin_.offset);
+      nres += fit({&chin_}, {d}, {jaw_}, &ss);
+    }
+  }
+  // 1-3. each group's muscles from its points (the jaw's effect on them predicted by the model)
+  for (const Group& g : groups_) {
+    const FeatureContour* t = find_tracked(contours, rules_[g.rules.front()].contour);
+    if (!t) continue;
+    const Matrix2X pts = to_head(t->points);
+    std::vector<const Rule*> rules;
+    std::vector<Eigen::Vector2d> meas;
+    for (std::size_t ri : g.rules) {
+      rules.push_back(&rules_[ri]);
+      meas.push_back(patch_shift(rules_[ri], pts, t->closed, &rules_[ri].offset));
+    }
+    nres += fit(rules, meas, g.params, &ss);
   }
   out.values = c;
   out.rms_residual = nres ? std::sqrt(ss / nres) : 0;

@@ -373,4 +373,129 @@ Status build_feature_response(const World& w, const Makeup& mk, const AnalysisVi
   return Status::success();
 }
 
+ModelRefiner::ModelRefiner(const World& w, const Makeup& mk, const AnalysisView& v, const ResponseSampling& sampling,
+                           const RefineOptions& options)
+    : world_(w), makeup_(mk), view_(v), sampling_(sampling), options_(options), params_(estimator_parameters(w)) {
+  state_ = make_rest_state(w.model);
+  jacobian_.resize(params_.size());
+}
+
+Controls ModelRefiner::controls_of(const std::vector<Real>& values) const {
+  Controls c;
+  c.contraction.assign(static_cast<std::size_t>(world_.rig.n_muscles()), 0.0);
+  for (std::size_t p = 0; p < params_.size() && p < values.size(); ++p) {
+    if (params_[p].is_jaw) c.jaw_deg = values[p];
+    else c.contraction[p] = std::clamp(values[p], 0.0, 1.0);
+  }
+  return c;
+}
+
+ContractionEstimate ModelRefiner::refine(ModelEstimator& est, const std::vector<FeatureContour>& contours,
+                                         const ContractionEstimate& initial) {
+  ContractionEstimate e = initial;
+  if (!e.status) return e;
+  const std::size_t P = params_.size();
+  for (int it = 0; it < options_.iterations; ++it) {
+    LocalModel lm;
+    lm.x_ref = e.values;
+    settle_static(world_, controls_of(lm.x_ref), &state_);
+    ++settles_;
+    lm.base = sampled_outlines(world_, makeup_, view_, sampling_, state_);
+    // finite differences for the active parameters, reused while the estimate stays close
+    bool stale = x_jacobian_.size() != P;
+    for (std::size_t p = 0; p < P && !stale; ++p) {
+      const Real range = params_[p].upper - params_[p].lower;
+      const bool active = lm.x_ref[p] - params_[p].lower > options_.active * range;
+      if (active != !jacobian_[p].empty() || std::abs(lm.x_ref[p] - x_jacobian_[p]) > options_.refresh * range) stale = true;
+    }
+    if (stale) {
+      const std::vector<Matrix2X> base = lm.base;
+      for (std::size_t p = 0; p < P; ++p) {
+        jacobian_[p].clear();
+        const Real range = params_[p].upper - params_[p].lower;
+        if (!(lm.x_ref[p] - params_[p].lower > options_.active * range)) continue;
+        std::vector<Real> xp = lm.x_ref;
+        Real h = params_[p].is_jaw ? 1.0 : options_.step * range;
+        if (xp[p] + h > params_[p].upper) h = -h;
+        xp[p] += h;
+        SimState s = state_;
+        settle_static(world_, controls_of(xp), &s);
+        ++settles_;
+        const std::vector<Matrix2X> f = sampled_outlines(world_, makeup_, view_, sampling_, s);
+        for (std::size_t k = 0; k < f.size(); ++k) jacobian_[p].push_back((f[k] - base[k]) / h);
+      }
+      x_jacobian_ = lm.x_ref;
+    }
+    lm.jacobian = jacobian_;
+    const ContractionEstimate next = est.estimate(contours, &lm);
+    if (!next.status) break;
+    e = next;
+  }
+  return e;
+}
+
+std::vector<std::pair<Index, Index>> overlapping_pairs(const FeatureResponse& r, Real min_overlap,
+                                                       const std::vector<Index>& among) {
+  const std::size_t P = r.params.size();
+  std::vector<Eigen::VectorXd> mag(P);
+  for (std::size_t p = 0; p < P; ++p) {
+    std::vector<Real> v;
+    const Real u = r.params[p].upper;
+    for (const ResponseContour& c : r.contours)
+      for (Index j = 0; j < c.rest.cols(); ++j) v.push_back((c.linear[p].col(j) * u + c.quadratic[p].col(j) * u * u).norm());
+    mag[p] = Eigen::Map<Eigen::VectorXd>(v.data(), static_cast<Index>(v.size()));
+  }
+  std::vector<std::pair<Index, Index>> out;
+  auto wanted = [&](Index p) { return among.empty() || std::find(among.begin(), among.end(), p) != among.end(); };
+  for (std::size_t p = 0; p < P; ++p)
+    for (std::size_t q = p + 1; q < P; ++q) {
+      if (!wanted(static_cast<Index>(p)) || !wanted(static_cast<Index>(q))) continue;
+      const Real d = mag[p].norm() * mag[q].norm();
+      if (d > 0 && mag[p].dot(mag[q]) / d > min_overlap) out.emplace_back(static_cast<Index>(p), static_cast<Index>(q));
+    }
+  return out;
+}
+
+Status add_cross_terms(const World& w, const Makeup& mk, const AnalysisView& v, const ResponseSampling& sampling,
+                       const std::vector<std::pair<Index, Index>>& pairs, FeatureResponse* r,
+                       const std::function<void(int, int)>& progress) {
+  SimState rest = make_rest_state(w.model);
+  Controls zero;
+  zero.contraction.assign(static_cast<std::size_t>(w.rig.n_muscles()), 0.0);
+  settle_static(w, zero, &rest);
+  int done = 0;
+  for (const auto& [p, q] : pairs) {
+    std::vector<Real> c(r->params.size(), 0.0);
+    for (Index i : {p, q}) {
+      const EstimatorParameter& par = r->params[static_cast<std::size_t>(i)];
+      c[static_cast<std::size_t>(i)] = par.is_jaw ? 10.0 : 0.6 * par.upper;
+    }
+    Controls ctl = zero;
+    for (std::size_t i = 0; i < r->params.size(); ++i) {
+      if (r->params[i].is_jaw) ctl.jaw_deg = c[i];
+      else ctl.contraction[i] = c[i];
+    }
+    SimState s = rest;
+    const StaticSettleSummary ss = settle_static(w, ctl, &s);
+    if (!ss.converged)
+      return Status::error("the model did not settle with " + r->params[static_cast<std::size_t>(p)].name + " and " +
+                           r->params[static_cast<std::size_t>(q)].name + " together");
+    const std::vector<Matrix2X> both = sampled_outlines(w, mk, v, sampling, s);
+    CrossTerm t;
+    t.p = std::min(p, q);
+    t.q = std::max(p, q);
+    // what the model predicts without this pair's term (other cross terms do not involve both)
+    std::vector<CrossTerm> others;
+    for (const CrossTerm& e : r->cross)
+      if (!(e.p == t.p && e.q == t.q)) others.push_back(e);
+    r->cross = others;
+    const Real w2 = c[static_cast<std::size_t>(p)] * c[static_cast<std::size_t>(q)];
+    for (std::size_t k = 0; k < r->contours.size(); ++k) t.term.push_back((both[k] - r->predict(k, c)) / w2);
+    r->cross.push_back(std::move(t));
+    ++done;
+    if (progress) progress(done, static_cast<int>(pairs.size()));
+  }
+  return Status::success();
+}
+
 }  // namespace physface

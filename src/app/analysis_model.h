@@ -116,4 +116,50 @@ Status build_feature_response(const World& world, const Makeup& makeup, const An
                               const ResponseSampling& sampling, FeatureResponse* out,
                               const std::function<void(int, int)>& progress = {});
 
+/// Gauss-Newton on the model itself for the model-based estimator: settles the model at the
+/// estimate, linearises it there (finite differences for the active parameters, refreshed only
+/// when the estimate has moved; the response table's derivatives for the others) and solves again.
+struct RefineOptions {
+  int iterations = 2;         // settle-and-solve rounds per frame (0: the response table alone)
+  Real active = 0.03;         // parameters above this fraction of their range get finite differences
+  Real step = 0.05;           // finite-difference step, fraction of the range (the jaw: 1 degree)
+  Real refresh = 0.08;        // recompute the differences when a parameter moved this far (fraction of range)
+};
+
+class ModelRefiner {
+ public:
+  ModelRefiner(const World& world, const Makeup& makeup, const AnalysisView& view, const ResponseSampling& sampling,
+               const RefineOptions& options);
+  /// Refines `estimate` (from estimator.estimate(contours)) for these tracked contours.
+  ContractionEstimate refine(ModelEstimator& estimator, const std::vector<FeatureContour>& contours,
+                             const ContractionEstimate& estimate);
+  /// The model settled at the last refined estimate (for rendering), and its controls.
+  const SimState& state() const { return state_; }
+  Controls controls_of(const std::vector<Real>& values) const;
+  int settles() const { return settles_; }
+
+ private:
+  const World& world_;
+  const Makeup& makeup_;
+  AnalysisView view_;
+  const ResponseSampling& sampling_;
+  RefineOptions options_;
+  std::vector<EstimatorParameter> params_;
+  SimState state_;
+  std::vector<Real> x_jacobian_;                    // where the cached differences were taken
+  std::vector<std::vector<Matrix2X>> jacobian_;     // per parameter (empty: not active)
+  int settles_ = 0;
+};
+
+/// Pairs of parameters whose responses overlap (cosine of their displacement-magnitude fields over
+/// the outline points above `min_overlap`), restricted to `among` when it is not empty.
+std::vector<std::pair<Index, Index>> overlapping_pairs(const FeatureResponse& response, Real min_overlap,
+                                                       const std::vector<Index>& among = {});
+
+/// Adds (or replaces) the cross term of each pair: the model settled with both parameters at 60 %
+/// of their range (the jaw at 10 degrees) against the sum of their separate responses.
+Status add_cross_terms(const World& world, const Makeup& makeup, const AnalysisView& view,
+                       const ResponseSampling& sampling, const std::vector<std::pair<Index, Index>>& pairs,
+                       FeatureResponse* response, const std::function<void(int, int)>& progress = {});
+
 }  // namespace physface

@@ -367,7 +367,7 @@ PanelReply ControlPanel::execute(const std::string& raw) {
   if ((cmd == "quit" || cmd == "exit" || cmd == "q") && args.empty()) return {true, true, "bye"};
   // NAME=VALUE on its own sets a muscle
   if (w.size() == 1 && w[0].find('=') != std::string::npos && w[0][0] != '=') return cmd_muscle(w);
-  const bool known = std::string(", ") .append(kCommands).append(",").find(", " + cmd + ",") != std::string::npos;
+  const bool known = (", " + std::string(kCommands) + ",").find(", " + cmd + ",") != std::string::npos;
   if (known) return bad("'" + printable(line) + "': wrong arguments for " + cmd + "; type help for the forms");
   return bad("unknown command '" + printable(w[0], 40) + "'. Commands: " + kCommands + " (help explains them)");
 }
@@ -378,6 +378,7 @@ PanelReply ControlPanel::cmd_muscle(const std::vector<std::string>& in) {
     const auto eq = a[0].find('=');
     a = {a[0].substr(0, eq), a[0].substr(eq + 1)};
   }
+  if (world_.rig.n_muscles() == 0) return bad("this scene has no muscles");
   if (a.size() != 2) return bad("usage: muscle NAME VALUE (or NAME=VALUE), VALUE 0..1 or 0%..100%");
   const Index i = find_muscle(a[0]);
   if (i < 0) return bad("unknown muscle '" + printable(a[0], 40) + "': give " + muscle_choices());

@@ -187,10 +187,6 @@ class PanelWindow {
     auto* c = static_cast<SliderCtx*>(data);
     c->self->slider_moved(c->kind, c->index, pos);
   }
-  static void on_button(int, void* data) {
-    auto* b = static_cast<std::pair<PanelWindow*, std::string>*>(data);
-    b->first->command(b->second, false);
-  }
   static void on_face_mouse(int event, int x, int y, int flags, void* data) {
     static_cast<PanelWindow*>(data)->face_mouse(event, x, y, flags);
   }
@@ -231,7 +227,6 @@ class PanelWindow {
   std::unique_ptr<FaceView> live_;
   std::unique_ptr<StdinLines> stdin_;
   std::deque<SliderCtx> slider_ctx_;
-  std::deque<std::pair<PanelWindow*, std::string>> button_ctx_;
   std::vector<int> muscle_pos_;
   int jaw_pos_ = 0, emphasis_pos_ = 100;
   bool syncing_ = false;
@@ -457,14 +452,6 @@ void PanelWindow::build_windows() {
     slider_ctx_.push_back({this, 0, static_cast<int>(i)});
     cv::createTrackbar(world_.rig.names[i], kControlsWindow, nullptr, 100, on_trackbar, &slider_ctx_.back());
   }
-  // the same actions as push buttons in Qt's properties window (Ctrl+P); absent without Qt
-  try {
-    for (const Button& b : buttons_) {
-      button_ctx_.push_back({this, b.command});
-      cv::createButton(b.label, on_button, &button_ctx_.back(), cv::QT_PUSH_BUTTON);
-    }
-  } catch (const cv::Exception&) {
-  }
   cv::setMouseCallback(kFaceWindow, on_face_mouse, this);
   cv::setMouseCallback(kControlsWindow, on_controls_mouse, this);
   const RenderOptions& ro = live_->options();
@@ -541,7 +528,7 @@ void PanelWindow::compose(const Image& face) {
          "  space  pause / resume    r  reset to rest", "  s  save still (settled, as physface render)",
          "  m  save mesh (as physface equilibrium)   c  snapshot", "  f / o  frontal / oblique view",
          "  a d w x or arrows, or drag  orbit", "  l  symmetric left/right    h  this help    q  quit",
-         "  sliders: controls window; Ctrl+P: Qt button panel"},
+         "  buttons and sliders: the controls window"},
         cv::Scalar(40, 40, 40), 8);
   }
   cv::imshow(kFaceWindow, canvas_);
@@ -562,7 +549,8 @@ int PanelWindow::run() {
   const auto t_start = Clock::now();
   window_start_ = t_start;
   std::int64_t total_frames = 0, total_steps = 0;
-  double sim_ms = 0, draw_ms = 0;
+  double sim_ms = 0, draw_ms = 0, longest_gap_ms = 0;
+  Clock::time_point last_shown;
   const double period_ms = opt_.max_fps > 0 ? 1000.0 / opt_.max_fps : 0;
   bool need_draw = true;
   for (;;) {
@@ -624,6 +612,9 @@ int PanelWindow::run() {
     draw_ms += ms_since(td);
     ++total_frames;
     ++window_frames_;
+    // the longest time between two frames on screen (a stall of the window, whatever its cause)
+    if (shown_first_frame_) longest_gap_ms = std::max(longest_gap_ms, ms_since(last_shown));
+    last_shown = Clock::now();
     shown_first_frame_ = true;
     if (frame_carries_change_) {
       const auto shown = Clock::now();
@@ -665,7 +656,8 @@ int PanelWindow::run() {
   s << "panel: " << total_frames << " frames in " << fixed(secs, 1) << " s: " << fixed(total_frames / secs, 1)
     << " frames/s displayed, " << fixed(total_steps / secs, 0) << " steps/s; per frame: simulate "
     << fixed(total_frames ? sim_ms / total_frames : 0, 1) << " ms, draw and show "
-    << fixed(total_frames ? draw_ms / total_frames : 0, 1) << " ms";
+    << fixed(total_frames ? draw_ms / total_frames : 0, 1) << " ms, longest gap between frames "
+    << fixed(longest_gap_ms, 1) << " ms";
   if (!latencies_ms_.empty()) {
     std::vector<double> l = latencies_ms_;
     std::sort(l.begin(), l.end());

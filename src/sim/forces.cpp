@@ -1,36 +1,52 @@
 // Force terms of T&W90 eq. 4, written for speed.
 //
-// Rationale (final layout; figures on the default face, 2,256 nodes, 9,546 springs, 852 tetrahedra
-// + 852 prisms, AMD Zen 5 VM at ~2 GHz, one core, measured old vs new in the same process):
+// Rationale. The plain single-pass loops (add_spring_forces, add_volume_forces) stay as the
+// reference; everything else runs over model.force_layout (built once per model, see face_model.h):
 //
-// * The plain single-pass loops (add_spring_forces, add_volume_forces) are kept as the reference.
-// * The fast paths read model.force_layout (built once per model): springs and elements in a
-//   kernel order, padded with inert slots to a multiple of 8, node references stored as offsets
-//   4*node. Positions are first copied into an aligned AoS4 buffer x4 (x, y, z, 0 per node; 0.5 us)
-//   and every force is accumulated into an AoS4 buffer f4: a node is one aligned 32-byte vector, so
-//   a gather is one load and a scatter one load-add-store, never split across cache lines, and the
-//   padding lane stays 0. The unaligned xyz-interleaved loads this replaces cost about a quarter of
-//   the spring time (cache-line splits, and the last node needs a guard).
-// * Springs: per pack, the W = 4 (AVX2) or 8 (AVX-512, two nodes per zmm) difference vectors are
-//   transposed to structure-of-arrays for the length, the biphasic law and the division, then each
-//   spring's force is its AoS difference vector times a broadcast factor, added to f4 at both ends.
-//   The scatter stays a scatter: a node-ordered CSR gather of per-spring vectors was measured
-//   slower (more memory traffic, same additions). Springs are ordered so that no node recurs within
-//   16 springs, which keeps the read-modify-write chains of one pack independent.
-// * Volumes: the same gather/transpose for all nodes of W elements relative to the first node, the
-//   gradient in closed form (prisms: the centroid-fanned polyhedron of volume::prism as 12 cross
-//   products, no per-face Eigen temporaries), transposed back and scattered. The element math is
-//   written once (forces_kernels_internal.h) and compiled for AVX-512, AVX2 and scalar code.
-// * static_forces / eval_acceleration run everything into f4 and write f (and a) in one final pass.
-// * float was not used: springs need e = |r| - l to ~1e-12 relative (tests), far beyond float.
-// * rsqrt + Newton instead of sqrt + div was measured slower (longer dependency chains); the
-//   dividers are not the bottleneck, the floating-point port count of gather/scatter/transpose is.
-// * Instruction set: chosen once at run time (AVX-512F/VL, else AVX2+FMA, else scalar over the same
-//   layout), so the binary stays portable. Results are deterministic (fixed order, no threads) and
-//   agree with the reference to ~1e-15 relative; different paths differ in the last bits (FMA).
+// * Buffers: positions are copied into an aligned AoS4 buffer x4 (x, y, z, 0 per node) and all
+//   forces accumulate into an AoS4 buffer f4, so a gather is one aligned load and a scatter one
+//   load-add-store that never splits a cache line; an extra "sink" node absorbs the inert slots
+//   that pad every list to a multiple of 8. Direct unaligned loads from the xyz-interleaved state
+//   were measured ~25% slower on the spring loop (line splits), and the last node needs a guard.
+// * Cells: the trilayer lattice repeats one pattern per triangle, a tetrahedron (a b c d), the
+//   prism (a b c fa fb fc) below it, six springs from the dermal node d and the three epidermis
+//   edges. build_force_layout finds these from the topology alone (no face-specific input) and the
+//   cell kernel gathers and scatters the 7 nodes once instead of ~40 times; node a's force is
+//   minus the sum of the others (translation invariance). On the face: 852 cells holding all
+//   volume elements and 6,434 of the 9,546 springs (5,112 from d, 1,322 edges); fusing the prism
+//   in measured faster than a separate prism pass (24.9 vs 28.1 us per evaluation).
+// * Fans: the remaining springs (the muscle layer, fascia -> bone, ~6.6 per fascia node) are
+//   grouped four at a time around a shared node, whose position is loaded once and whose four
+//   forces are summed before one update (2,676 springs on the face; ~3% faster per evaluation).
+// * The rest (436 springs on the face) and any elements outside cells go through generic
+//   kernels. Per pack of 4 (AVX2) or 8 (AVX-512, two nodes per zmm) springs the
+//   difference vectors are transposed to structure-of-arrays for |r|, the biphasic law and the
+//   division; each force is then the AoS difference times a broadcast factor, added at both ends.
+//   The loop is software-pipelined (the next pack's sqrt/div issue before this pack's scatter):
+//   without it ~40% of the samples sat on the sqrt/div results. Springs are reordered so no node
+//   recurs within 16 springs (independent read-modify-writes in a pack; 8% faster than model
+//   order). A node-ordered CSR gather of per-spring vectors instead of the scatter measured 6-15%
+//   slower (more memory traffic, same additions); rsqrt + Newton instead of sqrt + div measured
+//   slower here and no faster in the cells (the dividers are not the bottleneck, the instruction
+//   count of gather/transpose/scatter is).
+// * Volume gradients in closed form from relative positions: the centroid-fanned prism of
+//   volume::prism as 12 cross products (no per-face Eigen temporaries), the tetrahedron as 3.
+//   The element and cell math is written once (forces_kernels_internal.h) and compiled per
+//   instruction set.
+// * static_forces / eval_acceleration accumulate gravity, cells, springs, volumes and drives in f4
+//   and write f (and a, with per-node mass and damping) in one pass that also clears f4.
+// * double throughout: e = |r| - l must hold ~1e-12 relative (tests); float cannot.
+// * Instruction set chosen once at run time (AVX-512F+VL, else AVX2+FMA, else the same layout in
+//   scalar code), so the binary stays portable. Deterministic: fixed order, no threads. Results
+//   agree with the reference to ~1e-15 relative; paths may differ from each other in the last bits.
 //
-// Measured (us per force evaluation, old -> new): see the report in the lead's notes; roughly
-// springs 45 -> 11, volume 47 -> 6.5, whole RK2 step 200 -> ~50.
+// Measured on the default face (2,256 nodes, 9,546 springs, 852 tets + 852 prisms, 201 drives),
+// one core of the shared 2-core Zen 5 VM (~2 GHz, AVX-512 path), old and new interleaved in one
+// process, 10th percentile of 3,000 calls each, in us: springs 43.2 (plain) / 41.6 (old two-pass)
+// -> 16.5 including the x4/f4 copies (1.7 ns per spring); volume 107 (plain, centroid-fanned
+// prisms) -> 10.1; forces + acceleration 158 -> 22.0; RK2 midpoint step 320 -> 50.0 (6.4x;
+// 40,000 consecutive steps: 50.1 us = ~20,000 steps/s). AVX2 path 76.5 us per step, scalar 233.
+
 // g++ 12 warns about its own _mm512_undefined_pd() inside the intrinsics headers (GCC PR 105593);
 // with -march=native Eigen (via forces.h) includes them first, so the pragma spans both includes
 #pragma GCC diagnostic push
@@ -45,7 +61,6 @@
 #include <atomic>
 #include <cmath>
 #include <cstdint>
-#include <cstring>
 #include <map>
 #include <unordered_map>
 #include <vector>
@@ -145,10 +160,6 @@ struct NodeSpan {
 };
 
 Index padded(Index n) { return (n + ForceLayout::kBlock - 1) / ForceLayout::kBlock * ForceLayout::kBlock; }
-
-}  // namespace
-
-namespace {
 
 // scale and 6 V0 of an element: the force is scale * (6V - 6V0) * grad(6V)
 void element_terms(const VolumeElement& el, Real* scale, Real* rest6) {
@@ -262,6 +273,72 @@ void build_force_layout(FaceModel& m) {
     }
   }
 
+  // fans of four springs around a shared node, taken greedily from the best-connected nodes; the
+  // remainder (fewer than four per node) stays in the plain list
+  {
+    std::vector<std::vector<Index>> at_node(static_cast<std::size_t>(m.n_nodes));
+    for (Index k = 0; k < m.n_springs; ++k) {
+      if (spring_used[k]) continue;
+      at_node[m.spring_i[k]].push_back(k);
+      if (m.spring_j[k] != m.spring_i[k]) at_node[m.spring_j[k]].push_back(k);
+    }
+    struct Fan {
+      Index center;
+      std::array<Index, 4> spring;
+    };
+    std::vector<Fan> fans;
+    for (bool changed = true; changed;) {
+      changed = false;
+      std::vector<Index> nodes(static_cast<std::size_t>(m.n_nodes));
+      std::vector<Index> free_count(static_cast<std::size_t>(m.n_nodes), 0);
+      for (Index v = 0; v < m.n_nodes; ++v) {
+        nodes[v] = v;
+        for (Index k : at_node[v]) free_count[v] += !spring_used[k];
+      }
+      std::stable_sort(nodes.begin(), nodes.end(), [&](Index a, Index b) { return free_count[a] > free_count[b]; });
+      for (Index v : nodes) {
+        std::vector<Index> mine;
+        for (Index k : at_node[v])
+          if (!spring_used[k]) mine.push_back(k);
+        for (std::size_t g = 0; g + 4 <= mine.size(); g += 4) {
+          Fan fan{v, {mine[g], mine[g + 1], mine[g + 2], mine[g + 3]}};
+          for (Index k : fan.spring) spring_used[k] = 1;
+          fans.push_back(fan);
+          changed = true;
+        }
+      }
+    }
+    const auto ng = static_cast<Index>(fans.size());
+    const auto order = window_order(
+        ng, m.n_nodes,
+        [&](Index g) {
+          const Fan& f = fans[g];
+          std::array<Index, 5> nd{f.center};
+          for (int k = 0; k < 4; ++k) {
+            const Index sk = f.spring[k];
+            nd[k + 1] = m.spring_i[sk] == f.center ? m.spring_j[sk] : m.spring_i[sk];
+          }
+          return nd;
+        },
+        4, 32);
+    L.fan_slots = padded(4 * ng);
+    const Index alloc = L.fan_slots + ForceLayout::kBlock;
+    L.fan_oi.assign(alloc / 4, sink);
+    L.fan_oj.assign(alloc, sink);
+    L.fan_rest.assign(alloc, 0.0), L.fan_alpha.assign(alloc, 0.0), L.fan_beta.assign(alloc, 0.0);
+    L.fan_knee.assign(alloc, 0.0);
+    for (Index g = 0; g < ng; ++g) {
+      const Fan& f = fans[order[g]];
+      L.fan_oi[g] = off(f.center);
+      for (int k = 0; k < 4; ++k) {
+        const Index sk = f.spring[k], q = 4 * g + k;
+        L.fan_oj[q] = off(m.spring_i[sk] == f.center ? m.spring_j[sk] : m.spring_i[sk]);
+        L.fan_rest[q] = m.spring_rest[sk], L.fan_alpha[q] = m.spring_alpha[sk];
+        L.fan_beta[q] = m.spring_beta[sk], L.fan_knee[q] = m.spring_knee[sk];
+      }
+    }
+  }
+
   // the other springs
   std::vector<Index> rest_springs;
   for (Index k = 0; k < m.n_springs; ++k)
@@ -311,9 +388,11 @@ void build_force_layout(FaceModel& m) {
       element_terms(el, &scale[q], &rest6[q]);
     }
     if (kind == 4) {
-      L.tet_slots = slots, L.tet_o = std::move(o), L.tet_scale = std::move(scale), L.tet_rest6 = std::move(rest6);
+      L.tet_slots = slots, L.tet_o = std::move(o);
+      L.tet_scale = std::move(scale), L.tet_rest6 = std::move(rest6);
     } else {
-      L.prism_slots = slots, L.prism_o = std::move(o), L.prism_scale = std::move(scale), L.prism_rest6 = std::move(rest6);
+      L.prism_slots = slots, L.prism_o = std::move(o);
+      L.prism_scale = std::move(scale), L.prism_rest6 = std::move(rest6);
     }
   }
   m.force_layout = std::move(L);
@@ -328,7 +407,8 @@ ForceBuffers make_force_buffers(const FaceModel& model) {
 
 // =====================================================================================================
 // Kernels, one namespace per instruction set, all over the same layout. Each provides:
-//   springs<paper>(L, x4, f4)          the listed springs into f4 (both ends)
+//   springs<paper>(L, x4, f4)          the plain spring list into f4 (both ends)
+//   fans<paper>(L, x4, f4)             the fans of four springs around a shared node
 //   cell_kernel<paper, parts>, tet_kernel, prism_kernel   from forces_kernels_internal.h
 //   copy_in(x, x4, n)                   xyz-interleaved positions -> AoS4 (sink node zeroed)
 //   drives(...)                         muscle drive springs into f4
@@ -357,7 +437,9 @@ struct V3 {
 struct Nodes {
   P x, y, z;
 };
-PHYSFACE_KERNEL_INLINE Nodes load_nodes(const Real* x4, const std::uint32_t* o) { return {x4[o[0]], x4[o[0] + 1], x4[o[0] + 2]}; }
+PHYSFACE_KERNEL_INLINE Nodes load_nodes(const Real* x4, const std::uint32_t* o) {
+  return {x4[o[0]], x4[o[0] + 1], x4[o[0] + 2]};
+}
 PHYSFACE_KERNEL_INLINE V3 rel(const Real* x4, const std::uint32_t* o, const Nodes& b) {
   return {x4[o[0]] - b.x, x4[o[0] + 1] - b.y, x4[o[0] + 2] - b.z};
 }
@@ -380,6 +462,20 @@ void springs(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f
     const Real t = over > 0 ? high : L.spring_alpha[q] * e;
     // coincident ends have d = 0, so the huge quotient still gives a zero force (as the reference)
     const Real s = t / std::max(len, Real(1e-300));
+    f4[i] += s * dx, f4[i + 1] += s * dy, f4[i + 2] += s * dz;
+    f4[j] -= s * dx, f4[j + 1] -= s * dy, f4[j + 2] -= s * dz;
+  }
+}
+
+template <bool Paper>
+void fans(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
+  for (Index q = 0; q < L.fan_slots; ++q) {
+    const std::uint32_t i = L.fan_oi[q / 4], j = L.fan_oj[q];
+    const Real dx = x4[j] - x4[i], dy = x4[j + 1] - x4[i + 1], dz = x4[j + 2] - x4[i + 2];
+    const Real len = std::sqrt(dx * dx + dy * dy + dz * dz);
+    const Real e = len - L.fan_rest[q], over = e - L.fan_knee[q];
+    const Real high = Paper ? L.fan_beta[q] * e : L.fan_alpha[q] * L.fan_knee[q] + L.fan_beta[q] * over;
+    const Real s = (over > 0 ? high : L.fan_alpha[q] * e) / std::max(len, Real(1e-300));
     f4[i] += s * dx, f4[i + 1] += s * dy, f4[i + 2] += s * dz;
     f4[j] -= s * dx, f4[j + 1] -= s * dy, f4[j + 2] -= s * dz;
   }
@@ -445,7 +541,9 @@ inline P fnmadd(P a, P b, P c) { return _mm256_fnmadd_pd(a.v, b.v, c.v); }
 inline P operator/(P a, P b) { return _mm256_div_pd(a.v, b.v); }
 inline P sqrt(P a) { return _mm256_sqrt_pd(a.v); }
 inline P max(P a, P b) { return _mm256_max_pd(a.v, b.v); }
-inline P select_pos(P c, P a, P b) { return _mm256_blendv_pd(b.v, a.v, _mm256_cmp_pd(c.v, _mm256_setzero_pd(), _CMP_GT_OQ)); }
+inline P select_pos(P c, P a, P b) {
+  return _mm256_blendv_pd(b.v, a.v, _mm256_cmp_pd(c.v, _mm256_setzero_pd(), _CMP_GT_OQ));
+}
 struct V3 {
   P x, y, z;
 };
@@ -459,7 +557,8 @@ PHYSFACE_KERNEL_INLINE Nodes load_nodes(const Real* x4, const std::uint32_t* o) 
 PHYSFACE_KERNEL_INLINE V3 to_soa(__m256d d0, __m256d d1, __m256d d2, __m256d d3) {
   const __m256d t0 = _mm256_unpacklo_pd(d0, d1), t1 = _mm256_unpackhi_pd(d0, d1);
   const __m256d t2 = _mm256_unpacklo_pd(d2, d3), t3 = _mm256_unpackhi_pd(d2, d3);
-  return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20), _mm256_permute2f128_pd(t0, t2, 0x31)};
+  return {_mm256_permute2f128_pd(t0, t2, 0x20), _mm256_permute2f128_pd(t1, t3, 0x20),
+          _mm256_permute2f128_pd(t0, t2, 0x31)};
 }
 PHYSFACE_KERNEL_INLINE V3 rel(const Real* x4, const std::uint32_t* o, const Nodes& b) {
   return to_soa(_mm256_sub_pd(_mm256_load_pd(x4 + o[0]), b.n[0]), _mm256_sub_pd(_mm256_load_pd(x4 + o[1]), b.n[1]),
@@ -530,11 +629,48 @@ void springs(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f
   }
 }
 
+// fans: one group of four springs around oi per pack; the shared end's four forces are summed
+// before its one update
+template <bool Paper>
+PHYSFACE_KERNEL_INLINE SpringPack fan_pack(const ForceLayout& L, const Real* __restrict x4, Index q) {
+  const std::uint32_t* __restrict oj = L.fan_oj.data() + q;
+  const __m256d xi = _mm256_load_pd(x4 + L.fan_oi[q / 4]);
+  SpringPack p;
+  for (int k = 0; k < 4; ++k) p.d[k] = _mm256_sub_pd(_mm256_load_pd(x4 + oj[k]), xi);
+  const V3 d = to_soa(p.d[0], p.d[1], p.d[2], p.d[3]);
+  p.s = spring_factor<Paper>(d, load(L.fan_rest.data() + q), load(L.fan_alpha.data() + q), load(L.fan_beta.data() + q),
+                             load(L.fan_knee.data() + q)).v;
+  return p;
+}
+
+template <bool Paper>
+void fans(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
+  const std::uint32_t* __restrict oj = L.fan_oj.data();
+  const __m256d zero = _mm256_setzero_pd();
+  SpringPack cur = fan_pack<Paper>(L, x4, 0);
+  for (Index q = 0; q < L.fan_slots; q += 4) {
+    const SpringPack next = fan_pack<Paper>(L, x4, q + 4);
+    const __m256d F0 = _mm256_mul_pd(cur.d[0], _mm256_permute4x64_pd(cur.s, 0x00));
+    const __m256d F1 = _mm256_mul_pd(cur.d[1], _mm256_permute4x64_pd(cur.s, 0x55));
+    const __m256d F2 = _mm256_mul_pd(cur.d[2], _mm256_permute4x64_pd(cur.s, 0xAA));
+    const __m256d F3 = _mm256_mul_pd(cur.d[3], _mm256_permute4x64_pd(cur.s, 0xFF));
+    add4(f4 + L.fan_oi[q / 4], _mm256_add_pd(_mm256_add_pd(F0, F1), _mm256_add_pd(F2, F3)));
+    add4(f4 + oj[q], _mm256_sub_pd(zero, F0));
+    add4(f4 + oj[q + 1], _mm256_sub_pd(zero, F1));
+    add4(f4 + oj[q + 2], _mm256_sub_pd(zero, F2));
+    add4(f4 + oj[q + 3], _mm256_sub_pd(zero, F3));
+    cur = next;
+  }
+}
+
 // xyz-interleaved -> AoS4; the last node separately so no load reads past x
 void copy_in(const Real* __restrict x, Real* __restrict x4, Index n) {
   const __m256d zero = _mm256_setzero_pd();
   for (Index v = 0; v + 1 < n; ++v) _mm256_store_pd(x4 + 4 * v, _mm256_blend_pd(_mm256_loadu_pd(x + 3 * v), zero, 8));
-  if (n > 0) x4[4 * n - 4] = x[3 * n - 3], x4[4 * n - 3] = x[3 * n - 2], x4[4 * n - 2] = x[3 * n - 1], x4[4 * n - 1] = 0;
+  if (n > 0) {
+    for (int c = 0; c < 3; ++c) x4[4 * n - 4 + c] = x[3 * n - 3 + c];
+    x4[4 * n - 1] = 0;
+  }
   _mm256_store_pd(x4 + 4 * n, zero);
 }
 
@@ -589,12 +725,15 @@ void accel_out(const Real* __restrict inv_m, const Real* __restrict gamma, Real*
     take4(f4 + 4 * v, o);
     // per-node inverse mass and damping spread over the twelve coordinates: n0 n0 n0 n1 | n1 n1 n2 n2 | n2 n3 n3 n3
     const __m256d w = _mm256_loadu_pd(inv_m + v), g = _mm256_loadu_pd(gamma + v);
-    const __m256d ws[3] = {_mm256_permute4x64_pd(w, 0x40), _mm256_permute4x64_pd(w, 0xA5), _mm256_permute4x64_pd(w, 0xFE)};
-    const __m256d gs[3] = {_mm256_permute4x64_pd(g, 0x40), _mm256_permute4x64_pd(g, 0xA5), _mm256_permute4x64_pd(g, 0xFE)};
+    const __m256d ws[3] = {_mm256_permute4x64_pd(w, 0x40), _mm256_permute4x64_pd(w, 0xA5),
+                           _mm256_permute4x64_pd(w, 0xFE)};
+    const __m256d gs[3] = {_mm256_permute4x64_pd(g, 0x40), _mm256_permute4x64_pd(g, 0xA5),
+                           _mm256_permute4x64_pd(g, 0xFE)};
     for (int k = 0; k < 3; ++k) {
       const Index i = 3 * v + 4 * k;
       _mm256_storeu_pd(f + i, o[k]);
-      _mm256_storeu_pd(a + i, _mm256_mul_pd(ws[k], _mm256_sub_pd(o[k], _mm256_mul_pd(gs[k], _mm256_loadu_pd(vel + i)))));
+      const __m256d damp = _mm256_mul_pd(gs[k], _mm256_loadu_pd(vel + i));
+      _mm256_storeu_pd(a + i, _mm256_mul_pd(ws[k], _mm256_sub_pd(o[k], damp)));
     }
   }
   const Index tail = v;
@@ -650,7 +789,8 @@ PHYSFACE_KERNEL_INLINE Nodes load_nodes(const Real* x4, const std::uint32_t* o) 
 }
 // four pair vectors -> x, y, z packs in element order 0..7
 PHYSFACE_KERNEL_INLINE V3 to_soa(__m512d d01, __m512d d23, __m512d d45, __m512d d67) {
-  const __m512i sel_x = _mm512_set_epi64(13, 9, 12, 8, 5, 1, 4, 0), sel_z = _mm512_set_epi64(15, 11, 14, 10, 7, 3, 6, 2);
+  const __m512i sel_x = _mm512_set_epi64(13, 9, 12, 8, 5, 1, 4, 0);
+  const __m512i sel_z = _mm512_set_epi64(15, 11, 14, 10, 7, 3, 6, 2);
   const __m512d t0 = _mm512_unpacklo_pd(d01, d23), t1 = _mm512_unpackhi_pd(d01, d23);  // x0 x2 z0 z2 x1 x3 z1 z3 | y..
   const __m512d t2 = _mm512_unpacklo_pd(d45, d67), t3 = _mm512_unpackhi_pd(d45, d67);
   return {_mm512_permutex2var_pd(t0, sel_x, t2), _mm512_permutex2var_pd(t1, sel_x, t3),
@@ -723,6 +863,44 @@ void springs(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f
   }
 }
 
+// fans: two groups (A: slots 0-3, B: slots 4-7) of four springs around a shared node per pack
+template <bool Paper>
+PHYSFACE_KERNEL_INLINE SpringPack fan_pack(const ForceLayout& L, const Real* __restrict x4, Index q) {
+  const std::uint32_t* __restrict oj = L.fan_oj.data() + q;
+  const __m512d xa = _mm512_broadcast_f64x4(_mm256_load_pd(x4 + L.fan_oi[q / 4]));
+  const __m512d xb = _mm512_broadcast_f64x4(_mm256_load_pd(x4 + L.fan_oi[q / 4 + 1]));
+  SpringPack p;
+  p.d[0] = _mm512_sub_pd(load2(x4, oj[0], oj[1]), xa);
+  p.d[1] = _mm512_sub_pd(load2(x4, oj[2], oj[3]), xa);
+  p.d[2] = _mm512_sub_pd(load2(x4, oj[4], oj[5]), xb);
+  p.d[3] = _mm512_sub_pd(load2(x4, oj[6], oj[7]), xb);
+  const V3 d = to_soa(p.d[0], p.d[1], p.d[2], p.d[3]);
+  p.s = spring_factor<Paper>(d, load(L.fan_rest.data() + q), load(L.fan_alpha.data() + q), load(L.fan_beta.data() + q),
+                             load(L.fan_knee.data() + q)).v;
+  return p;
+}
+
+template <bool Paper>
+void fans(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
+  const std::uint32_t* __restrict oj = L.fan_oj.data();
+  const __m512i pair[4] = {_mm512_set_epi64(1, 1, 1, 1, 0, 0, 0, 0), _mm512_set_epi64(3, 3, 3, 3, 2, 2, 2, 2),
+                           _mm512_set_epi64(5, 5, 5, 5, 4, 4, 4, 4), _mm512_set_epi64(7, 7, 7, 7, 6, 6, 6, 6)};
+  const __m512d zero = _mm512_setzero_pd();
+  SpringPack cur = fan_pack<Paper>(L, x4, 0);
+  for (Index q = 0; q < L.fan_slots; q += 8) {
+    const SpringPack next = fan_pack<Paper>(L, x4, q + 8);
+    __m512d F[4];
+    for (int k = 0; k < 4; ++k) {
+      F[k] = _mm512_mul_pd(cur.d[k], _mm512_permutexvar_pd(pair[k], cur.s));
+      add_pair(f4, _mm512_sub_pd(zero, F[k]), oj[q + 2 * k], oj[q + 2 * k + 1]);
+    }
+    const __m512d fa = _mm512_add_pd(F[0], F[1]), fb = _mm512_add_pd(F[2], F[3]);
+    add4(f4 + L.fan_oi[q / 4], _mm256_add_pd(_mm512_castpd512_pd256(fa), _mm512_extractf64x4_pd(fa, 1)));
+    add4(f4 + L.fan_oi[q / 4 + 1], _mm256_add_pd(_mm512_castpd512_pd256(fb), _mm512_extractf64x4_pd(fb, 1)));
+    cur = next;
+  }
+}
+
 }  // namespace k_avx512
 #pragma GCC pop_options
 
@@ -730,6 +908,8 @@ void springs(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f
 struct Kernels {
   void (*springs_continuous)(const ForceLayout&, const Real*, Real*);
   void (*springs_paper)(const ForceLayout&, const Real*, Real*);
+  void (*fans_continuous)(const ForceLayout&, const Real*, Real*);
+  void (*fans_paper)(const ForceLayout&, const Real*, Real*);
   void (*cells[2][4])(const ForceLayout&, const Real*, Real*);  // [paper][parts: 1 springs, 2 volume, 3 both]
   void (*tets)(const ForceLayout&, const Real*, Real*);
   void (*prisms)(const ForceLayout&, const Real*, Real*);
@@ -742,7 +922,7 @@ struct Kernels {
 // the same kernel set from each instruction-set namespace; the AVX-512 set reuses the AVX2 copy,
 // drive and output passes (they are memory-bound, wider vectors gain nothing there)
 #define PHYSFACE_KERNEL_SET(ns, io)                                                                \
-  {ns::springs<false>, ns::springs<true>,                                                          \
+  {ns::springs<false>, ns::springs<true>, ns::fans<false>, ns::fans<true>,                         \
    {{nullptr, ns::cell_kernel<false, 1>, ns::cell_kernel<false, 2>, ns::cell_kernel<false, 3>},    \
     {nullptr, ns::cell_kernel<true, 1>, ns::cell_kernel<true, 2>, ns::cell_kernel<true, 3>}},      \
    ns::tet_kernel, ns::prism_kernel, io::copy_in, io::drives, io::copy_out, io::accel_out}
@@ -771,9 +951,11 @@ void fit(ForceBuffers& b, Index n_nodes) {
   if (b.f4.size() < size) b.f4.assign(size, 0.0);
 }
 
+// the springs outside cells: fans, then the plain list
 void run_springs(const Kernels& k, const FaceModel& m, const Real* x4, Real* f4) {
-  if (m.force_layout.spring_slots > 0)
-    (m.spring_law == SpringLaw::paper ? k.springs_paper : k.springs_continuous)(m.force_layout, x4, f4);
+  const bool paper = m.spring_law == SpringLaw::paper;
+  if (m.force_layout.fan_slots > 0) (paper ? k.fans_paper : k.fans_continuous)(m.force_layout, x4, f4);
+  if (m.force_layout.spring_slots > 0) (paper ? k.springs_paper : k.springs_continuous)(m.force_layout, x4, f4);
 }
 
 void run_volumes(const Kernels& k, const FaceModel& m, const Real* x4, Real* f4) {

@@ -1,4 +1,5 @@
-// Volume-element kernels shared by every SIMD width (private to src/sim/forces.cpp).
+// Cell, volume-element and spring-law math shared by every SIMD width (private to
+// src/sim/forces.cpp).
 //
 // NO include guard on purpose: forces.cpp includes this file once per instruction set, inside a
 // namespace and a `#pragma GCC target` region that first defines
@@ -22,7 +23,9 @@ PHYSFACE_KERNEL_INLINE V3 cross(const V3& a, const V3& b) {
   return {fmsub(a.y, b.z, a.z * b.y), fmsub(a.z, b.x, a.x * b.z), fmsub(a.x, b.y, a.y * b.x)};
 }
 PHYSFACE_KERNEL_INLINE P dot(const V3& a, const V3& b) { return fmadd(a.z, b.z, fmadd(a.y, b.y, a.x * b.x)); }
-PHYSFACE_KERNEL_INLINE V3 fmadd(P s, const V3& a, const V3& b) { return {fmadd(s, a.x, b.x), fmadd(s, a.y, b.y), fmadd(s, a.z, b.z)}; }
+PHYSFACE_KERNEL_INLINE V3 fmadd(P s, const V3& a, const V3& b) {
+  return {fmadd(s, a.x, b.x), fmadd(s, a.y, b.y), fmadd(s, a.z, b.z)};
+}
 PHYSFACE_KERNEL_INLINE V3 fnmadd(P s, const V3& a, const V3& b) {
   return {fnmadd(s, a.x, b.x), fnmadd(s, a.y, b.y), fnmadd(s, a.z, b.z)};
 }
@@ -57,11 +60,11 @@ PHYSFACE_KERNEL_INLINE P prism_grad(const V3& P1, const V3& P2, const V3& P3, co
   // bottom triangle (3 5 4)
   const V3 b3 = cross(P5, P4);
   const V3 A12 = A1 + A2, A23 = A2 + A3;
-  g[0] = fmadd(quarter, A12, w2 - u1);                                  // node 1: quads 1, 2
-  g[1] = fmadd(quarter, A23, w3 - u2);                                  // node 2: quads 2, 3
-  g[2] = fmadd(quarter, A1 + A3, (u1 - w3) + b3);                       // node 3: quads 1, 3
-  g[3] = fmadd(quarter, A12, (u2 - w1) + cross(P3, P5));                // node 4: quads 1, 2
-  g[4] = fmadd(quarter, A23, (u3 - w2) + cross(P4, P3));                // node 5: quads 2, 3
+  g[0] = fmadd(quarter, A12, w2 - u1);                    // node 1: quads 1, 2
+  g[1] = fmadd(quarter, A23, w3 - u2);                    // node 2: quads 2, 3
+  g[2] = fmadd(quarter, A1 + A3, (u1 - w3) + b3);         // node 3: quads 1, 3, bottom
+  g[3] = fmadd(quarter, A12, (u2 - w1) + cross(P3, P5));  // node 4: quads 1, 2, bottom
+  g[4] = fmadd(quarter, A23, (u3 - w2) + cross(P4, P3));  // node 5: quads 2, 3, bottom
   return (dot(m1, A1) + dot(m2, A2)) + (dot(m3, A3) + dot(P3, b3));
 }
 

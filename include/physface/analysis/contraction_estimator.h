@@ -41,9 +41,17 @@ struct ResponseContour {
   std::vector<Matrix2X> quadratic;   // per parameter (2 x K)
 };
 
+/// An interaction between two parameters p < q: the outlines move by term[k] c_p c_q more than the
+/// sum of their separate responses (tissue nonlinearity where two muscles pull the same skin).
+struct CrossTerm {
+  Index p = -1, q = -1;
+  std::vector<Matrix2X> term;  // per response contour (2 x K)
+};
+
 struct FeatureResponse {
   std::vector<EstimatorParameter> params;
   std::vector<ResponseContour> contours;
+  std::vector<CrossTerm> cross;  // optional pairwise interactions
   int width = 0, height = 0;     // the image the outlines are projected into
   Eigen::Vector2d head_centre = Eigen::Vector2d::Zero();  // head rotation centre (pixels)
 
@@ -51,6 +59,8 @@ struct FeatureResponse {
   const ResponseContour* find_contour(const std::string& name) const;
   /// The predicted outline of contour k for parameter values c (size params).
   Matrix2X predict(std::size_t k, const std::vector<Real>& c) const;
+  /// d predict(k, c) / d c_p at point j.
+  Eigen::Vector2d derivative(std::size_t k, Index j, std::size_t p, const std::vector<Real>& c) const;
   /// False (with the reason) if sizes disagree or a value is not finite.
   bool is_valid(std::string* why) const;
 };
@@ -101,6 +111,8 @@ struct EstimatorOptions {
   /// Rules: hairline points whose model displacement stays below this (px, any parameter at its
   /// full range) define the head frame; the forehead top moves with the frontalis in the model.
   Real stable_hairline_px = 0.6;
+  /// Rules: the contour within this distance (px) of a feature point measures its motion.
+  Real patch_px = 4.0;
   bool is_valid(std::string* why) const;
 };
 
@@ -109,6 +121,7 @@ struct Similarity2 {
   Real scale = 1, angle = 0;
   Eigen::Vector2d t = Eigen::Vector2d::Zero();
   Eigen::Vector2d apply(const Eigen::Vector2d& p) const;
+  Matrix2X apply_to(const Matrix2X& points) const;
   Eigen::Matrix2d linear() const;
 };
 
@@ -122,19 +135,28 @@ struct CurveMatch {
 };
 CurveMatch closest_on_polyline(const Matrix2X& poly, bool closed, const Eigen::Vector2d& p);
 
+/// A linearisation of the model's outlines about x_ref, from the settled model itself (the app layer
+/// settles the model at x_ref and, for the parameters in `jacobian`, at small steps from it):
+///   outline_k(c) = base[k] + sum_p J_p,k (c_p - x_ref_p),
+/// with J_p the finite difference jacobian[p] where given (non-empty) and the precomputed
+/// response's derivative at x_ref otherwise. Model pixels, before any registration. Solving on it
+/// and settling again is a Gauss-Newton iteration on the model itself, free of the response
+/// table's superposition error (docs/analysis.md).
+struct LocalModel {
+  std::vector<Real> x_ref;                     // (params)
+  std::vector<Matrix2X> base;                  // per response contour (2 x K): settled at x_ref
+  std::vector<std::vector<Matrix2X>> jacobian; // per parameter: empty, or per contour (2 x K)
+};
+
 /// The model-based estimator (beyond the paper).
 class ModelEstimator {
  public:
   ModelEstimator(const FeatureResponse& response, const EstimatorOptions& options);
   /// Frame 0 (relaxed): registers (optionally) and stores the point-to-curve offsets at rest.
   Status calibrate(const std::vector<FeatureContour>& contours);
-  /// Later frames: the bounded least-squares fit, warm-started from the previous frame.
-  /// `correction` (optional, one 2 x K block per response contour, model pixels) is added to the
-  /// predicted outlines: the defect between the settled model at a previous estimate and the
-  /// response model there, which removes the superposition error of the precomputed response
-  /// (the app layer settles the model at the estimate and calls again; docs/analysis.md).
-  ContractionEstimate estimate(const std::vector<FeatureContour>& contours,
-                               const std::vector<Matrix2X>* correction = nullptr);
+  /// Later frames: the bounded least-squares fit, warm-started from the previous frame, on the
+  /// precomputed response, or on `local` when given (see LocalModel).
+  ContractionEstimate estimate(const std::vector<FeatureContour>& contours, const LocalModel* local = nullptr);
   /// The response as registered to the first frame.
   const FeatureResponse& response() const { return response_; }
   const Similarity2& registration() const { return registration_; }
@@ -152,6 +174,15 @@ class ModelEstimator {
 };
 
 /// The paper's rule-based estimator (§6.5), calibrated against the model.
+///
+/// Each rule reads one feature point of one contour. A point's motion is measured as the
+/// displacement of the contour around it (the model outline points within patch_px of the point,
+/// fitted to the tracked contour by point-to-line distances), so that sliding snake nodes do not
+/// move it; the model's prediction of the same point is measured the same way on the model's
+/// predicted outline. The muscles that share a contour are solved together from their points (e.g.
+/// inner, major and outer frontalis from the three brow points), bounded to their ranges, after the
+/// head frame (hairline) and the jaw (chin boss), whose predicted effect on the other points is
+/// taken into account. Muscles outside the paper's list stay at 0.
 class RuleEstimator {
  public:
   RuleEstimator(const FeatureResponse& response, const EstimatorOptions& options);
@@ -169,22 +200,29 @@ class RuleEstimator {
   struct Rule {
     std::string contour;
     Point point;
-    Index param;  // index in the response's params
+    Index param;                 // index in the response's params (-1: the jaw rule's own)
+    std::size_t k = 0;           // response contour index
+    std::vector<Index> patch;    // response points around the feature point
+    std::vector<Real> offset;    // their calibration offsets
   };
   struct Group {  // muscles solved together from their points (one brow, the mouth corners, ...)
     std::vector<std::size_t> rules;
     std::vector<Index> params;
   };
-  Eigen::Vector2d model_point(const Rule& r, const std::vector<Real>& c) const;
+  Status make_patch(Rule* r, const std::vector<FeatureContour>& contours) const;
+  /// Displacement of a rule's patch against a polyline (offsets subtracted), by 2-D point-to-line ICP.
+  Eigen::Vector2d patch_shift(const Rule& r, const Matrix2X& poly, bool closed, const std::vector<Real>* offsets) const;
+  /// The model's displacement of a rule's patch for parameters c.
+  Eigen::Vector2d model_shift(const Rule& r, const std::vector<Real>& c) const;
 
   FeatureResponse response_;
   EstimatorOptions options_;
   std::vector<Rule> rules_;
   std::vector<Group> groups_;
+  Rule chin_;
+  bool has_chin_ = false;
   Index jaw_ = -1;
   Real midline_x_ = 0;
-  std::vector<Eigen::Vector2d> frame0_;  // per rule, tracked point at calibration
-  Eigen::Vector2d chin0_ = Eigen::Vector2d::Zero();
   std::vector<Index> stable_hairline_;    // model hairline points used for the head frame
   std::vector<Real> hair_offset_;
   Matrix2X hair_rest_;

@@ -79,8 +79,8 @@ struct FaceModel;
 struct ForceLayout {
   static constexpr Index kBlock = 8;
   Index n_nodes = -1, n_springs = -1, n_volumes = -1;  // model counts this layout was built for
-  // springs, ordered so that no node repeats within a short window (independent scatter updates);
-  // the arrays hold kBlock more inert slots than spring_slots (read ahead by the pipelined loops)
+  // the springs in neither cells nor fans, ordered so that no node repeats within a short window
+  // (independent scatter updates); the arrays hold kBlock more inert slots than spring_slots
   Index spring_slots = 0;
   AlignedVector<std::uint32_t> spring_oi, spring_oj;
   AlignedVector<Real> spring_rest, spring_alpha, spring_beta, spring_knee;
@@ -94,6 +94,12 @@ struct ForceLayout {
   AlignedVector<std::uint32_t> cell_o;
   AlignedVector<Real> cell_spring;
   AlignedVector<Real> cell_tet_scale, cell_tet_rest6, cell_prism_scale, cell_prism_rest6;
+  // fans: groups of four springs sharing their first node (the rest of the muscle layer's
+  // fascia -> bone springs): fan_oi[g] for group g = slot / 4, fan_oj and parameters per slot;
+  // the arrays hold kBlock more inert slots than fan_slots (read ahead by the pipelined loops)
+  Index fan_slots = 0;
+  AlignedVector<std::uint32_t> fan_oi, fan_oj;
+  AlignedVector<Real> fan_rest, fan_alpha, fan_beta, fan_knee;
   // the other volume elements by kind; node slot a of element e at [a * slots + e]
   Index tet_slots = 0, prism_slots = 0;
   AlignedVector<std::uint32_t> tet_o, prism_o;
