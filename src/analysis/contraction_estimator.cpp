@@ -655,9 +655,9 @@ Status RuleEstimator::make_patch(Rule* r, const std::vector<FeatureContour>& con
 }
 
 Eigen::Vector2d RuleEstimator::patch_shift(const Rule& r, const Matrix2X& poly, bool closed,
-                                           const std::vector<Real>* offsets) const {
+                                           const std::vector<Real>* offsets, Eigen::Vector2d start) const {
   const ResponseContour& rc = response_.contours[r.k];
-  Eigen::Vector2d d = Eigen::Vector2d::Zero();
+  Eigen::Vector2d d = start;
   for (int it = 0; it < 6; ++it) {
     Eigen::Matrix2d H = Eigen::Matrix2d::Zero();
     Eigen::Vector2d g = Eigen::Vector2d::Zero();
@@ -681,7 +681,12 @@ Eigen::Vector2d RuleEstimator::patch_shift(const Rule& r, const Matrix2X& poly, 
 }
 
 Eigen::Vector2d RuleEstimator::model_shift(const Rule& r, const std::vector<Real>& c) const {
-  return patch_shift(r, response_.predict(r.k, c), response_.contours[r.k].closed, nullptr);
+  // start from the mean displacement of the patch points (the model knows its correspondences)
+  const Matrix2X pred = response_.predict(r.k, c);
+  Eigen::Vector2d start = Eigen::Vector2d::Zero();
+  for (Index j : r.patch) start += pred.col(j) - response_.contours[r.k].rest.col(j);
+  start /= static_cast<Real>(r.patch.size());
+  return patch_shift(r, pred, response_.contours[r.k].closed, nullptr, start);
 }
 
 Status RuleEstimator::calibrate(const std::vector<FeatureContour>& contours) {
@@ -691,10 +696,14 @@ Status RuleEstimator::calibrate(const std::vector<FeatureContour>& contours) {
   if (options_.register_first_frame)
     response_ = registered(response_, register_similarity(response_, contours, options_.max_match_distance));
   midline_x_ = response_.head_centre.x();
-  for (Rule& r : rules_)
+  for (Rule& r : rules_) {
     if (Status s = make_patch(&r, contours); !s) return s;
-  if (has_chin_)
+    r.last.setZero();
+  }
+  if (has_chin_) {
     if (Status s = make_patch(&chin_, contours); !s) return s;
+    chin_.last.setZero();
+  }
   // the head frame: the hairline points that no muscle of the model moves
   hair_contour_ = -1;
   stable_hairline_.clear();
@@ -804,27 +813,34 @@ ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& c
   };
   Real ss = 0;
   int nres = 0;
-  // 4. jaw rotation from the (average) position of the chin boss
+  // every rule's point measured in the head frame: 4. the chin boss for the jaw, 1-3. the mouth
+  // corners, nasolabial tops and brow points for their muscles; then all solved together, so that
+  // each point's prediction includes the other estimated muscles (the jaw moves the mouth corners,
+  // the zygomaticus lifts the chin a little)
+  std::vector<const Rule*> rules;
+  std::vector<Eigen::Vector2d> meas;
+  std::vector<Index> ids;
   if (has_chin_) {
     const FeatureContour* chin = find_tracked(contours, "chin");
     if (chin) {
-      const Eigen::Vector2d d = patch_shift(chin_, to_head(chin->points), chin->closed, &chin_.offset);
-      nres += fit({&chin_}, {d}, {jaw_}, &ss);
+      chin_.last = patch_shift(chin_, to_head(chin->points), chin->closed, &chin_.offset, chin_.last);
+      rules.push_back(&chin_);
+      meas.push_back(chin_.last);
+      ids.push_back(jaw_);
     }
   }
-  // 1-3. each group's muscles from its points (the jaw's effect on them predicted by the model)
   for (const Group& g : groups_) {
     const FeatureContour* t = find_tracked(contours, rules_[g.rules.front()].contour);
     if (!t) continue;
     const Matrix2X pts = to_head(t->points);
-    std::vector<const Rule*> rules;
-    std::vector<Eigen::Vector2d> meas;
     for (std::size_t ri : g.rules) {
+      rules_[ri].last = patch_shift(rules_[ri], pts, t->closed, &rules_[ri].offset, rules_[ri].last);
       rules.push_back(&rules_[ri]);
-      meas.push_back(patch_shift(rules_[ri], pts, t->closed, &rules_[ri].offset));
+      meas.push_back(rules_[ri].last);
+      ids.push_back(rules_[ri].param);
     }
-    nres += fit(rules, meas, g.params, &ss);
   }
+  if (!ids.empty()) nres += fit(rules, meas, ids, &ss);
   out.values = c;
   out.rms_residual = nres ? std::sqrt(ss / nres) : 0;
   return out;

@@ -204,6 +204,7 @@ class RuleEstimator {
     std::size_t k = 0;           // response contour index
     std::vector<Index> patch;    // response points around the feature point
     std::vector<Real> offset;    // their calibration offsets
+    Eigen::Vector2d last = Eigen::Vector2d::Zero();  // the previous frame's measured shift (warm start)
   };
   struct Group {  // muscles solved together from their points (one brow, the mouth corners, ...)
     std::vector<std::size_t> rules;
@@ -211,7 +212,8 @@ class RuleEstimator {
   };
   Status make_patch(Rule* r, const std::vector<FeatureContour>& contours) const;
   /// Displacement of a rule's patch against a polyline (offsets subtracted), by 2-D point-to-line ICP.
-  Eigen::Vector2d patch_shift(const Rule& r, const Matrix2X& poly, bool closed, const std::vector<Real>* offsets) const;
+  Eigen::Vector2d patch_shift(const Rule& r, const Matrix2X& poly, bool closed, const std::vector<Real>* offsets,
+                              Eigen::Vector2d start) const;
   /// The model's displacement of a rule's patch for parameters c.
   Eigen::Vector2d model_shift(const Rule& r, const std::vector<Real>& c) const;
 
