@@ -13,6 +13,7 @@
 #include <limits>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 
 namespace physface {
 
@@ -236,13 +237,18 @@ Eigen::Matrix2d Similarity2::linear() const {
   return scale * R;
 }
 
-CurveMatch closest_on_polyline(const Matrix2X& poly, bool closed, const Eigen::Vector2d& p) {
+namespace {
+
+CurveMatch closest_in_range(const Matrix2X& poly, bool closed, const Eigen::Vector2d& p, Index from, Index count) {
   CurveMatch best;
   best.distance = std::numeric_limits<Real>::infinity();
   const Index n = poly.cols();
   if (n < 2) return best;
   const Index segs = closed ? n : n - 1;
-  for (Index i = 0; i < segs; ++i) {
+  for (Index s = 0; s < count; ++s) {
+    Index i = from + s;
+    if (closed) i = ((i % n) + n) % n;
+    else if (i < 0 || i >= segs) continue;
     const Eigen::Vector2d a = poly.col(i), b = poly.col((i + 1) % n);
     const Eigen::Vector2d ab = b - a;
     const Real len2 = ab.squaredNorm();
@@ -256,9 +262,30 @@ CurveMatch closest_on_polyline(const Matrix2X& poly, bool closed, const Eigen::V
       const Eigen::Vector2d tangent = ab / std::sqrt(len2);
       best.normal = Eigen::Vector2d(-tangent.y(), tangent.x());
       best.interior = closed || (!(i == 0 && u <= 0) && !(i == segs - 1 && u >= 1));
+      best.segment = i;
     }
   }
   return best;
+}
+
+}  // namespace
+
+CurveMatch closest_on_polyline(const Matrix2X& poly, bool closed, const Eigen::Vector2d& p) {
+  const Index n = poly.cols();
+  return closest_in_range(poly, closed, p, 0, closed ? n : n - 1);
+}
+
+CurveMatch closest_on_polyline(const Matrix2X& poly, bool closed, const Eigen::Vector2d& p, Index hint, Index window) {
+  const Index n = poly.cols();
+  const Index segs = closed ? n : n - 1;
+  if (hint < 0 || hint >= segs || 2 * window + 1 >= segs) return closest_on_polyline(poly, closed, p);
+  const CurveMatch m = closest_in_range(poly, closed, p, hint - window, 2 * window + 1);
+  auto dist = [&](Index a, Index b) {
+    const Index d = std::abs(a - b);
+    return closed ? std::min(d, n - d) : d;
+  };
+  if (m.segment < 0 || dist(m.segment, hint) >= window) return closest_on_polyline(poly, closed, p);
+  return m;
 }
 
 int bounded_least_squares(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, const Eigen::VectorXd& lambda,
@@ -345,7 +372,11 @@ Status ModelEstimator::calibrate(const std::vector<FeatureContour>& contours) {
   offset_.clear();
   weight_.clear();
   tracked_names_.clear();
-  for (const ResponseContour& rc : response_.contours) weight_.push_back(corner_weights(rc.rest, rc.closed, options_.corner_deg));
+  hint_.clear();
+  for (const ResponseContour& rc : response_.contours) {
+    weight_.push_back(corner_weights(rc.rest, rc.closed, options_.corner_deg));
+    hint_.emplace_back(static_cast<std::size_t>(rc.rest.cols()), -1);
+  }
   int used = 0;
   for (const ResponseContour& rc : response_.contours) {
     const FeatureContour* t = find_tracked(contours, rc.name);
@@ -436,7 +467,9 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
           if (!std::isfinite(off)) continue;
           const Eigen::Vector2d local = Eigen::Vector2d(q0.col(j)) - centre;
           const Eigen::Vector2d q = R * local + centre + t;
-          const CurveMatch m = closest_on_polyline(tracked[k]->points, tracked[k]->closed, q);
+          Index& hint = hint_[k][static_cast<std::size_t>(j)];
+          const CurveMatch m = closest_on_polyline(tracked[k]->points, tracked[k]->closed, q, hint, 12);
+          hint = m.segment;
           if (!m.interior || m.distance > options_.max_match_distance) continue;
           const Real r = m.normal.dot(q - m.point) - off;
           Eigen::VectorXd row(P + 3);
@@ -535,12 +568,13 @@ Eigen::Vector2d RuleEstimator::feature_point(const Matrix2X& contour, bool close
     case Point::left_end: dir = {-1, 0}; break;
     case Point::right_end: dir = {1, 0}; break;
     case Point::top: dir = {0, -1}; break;
-    case Point::inner: dir = left_side ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(-1, 0); break;
-    case Point::outer: dir = left_side ? Eigen::Vector2d(-1, 0) : Eigen::Vector2d(1, 0); break;
-    case Point::centre: {
-      // the upper side of the contour halfway between its inner and outer extremes
+    case Point::inner:
+    case Point::centre:
+    case Point::outer: {
+      // the upper side of the contour at a fraction of its width from the inner (medial) end
       const Real xa = p.row(0).minCoeff(), xb = p.row(0).maxCoeff();
-      const Real xm = 0.5 * (xa + xb);
+      const Real f = which == Point::inner ? 0.15 : which == Point::centre ? 0.5 : 0.85;
+      const Real xm = left_side ? xb - f * (xb - xa) : xa + f * (xb - xa);
       Real best = std::numeric_limits<Real>::infinity();
       Eigen::Vector2d hit(xm, kNaN);
       const Index segs = closed ? n : n - 1;
@@ -626,12 +660,41 @@ RuleEstimator::RuleEstimator(const FeatureResponse& response, const EstimatorOpt
     chin_.k = static_cast<std::size_t>(chin);
   }
   midline_x_ = response_.head_centre.x();
+  for (const EstimatorOptions::Tie& t : options_.rule_ties) {
+    const Index f = response_.find_param(t.follower), l = response_.find_param(t.leader);
+    bool ruled = false;
+    for (const Rule& r : rules_) ruled |= r.param == l;
+    if (f >= 0 && l >= 0 && ruled && f != l) ties_.push_back({f, {l, t.ratio}});
+  }
+}
+
+const std::vector<std::string>& RuleEstimator::paper_muscles() {
+  static const std::vector<std::string> names = {
+      "zygomatic_major_right", "zygomatic_major_left",  "inner_labi_nasi_right", "inner_labi_nasi_left",
+      "frontalis_inner_right", "frontalis_major_right", "frontalis_outer_right", "frontalis_inner_left",
+      "frontalis_major_left",  "frontalis_outer_left"};
+  return names;
+}
+
+void RuleEstimator::apply_ties(std::vector<Real>* c) const {
+  for (const auto& [f, lr] : ties_) {
+    const EstimatorParameter& par = response_.params[static_cast<std::size_t>(f)];
+    (*c)[static_cast<std::size_t>(f)] = std::clamp(lr.second * (*c)[static_cast<std::size_t>(lr.first)], par.lower, par.upper);
+  }
 }
 
 std::vector<std::string> RuleEstimator::estimated() const {
   std::vector<std::string> out;
   for (const Rule& r : rules_) out.push_back(response_.params[static_cast<std::size_t>(r.param)].name);
+  for (const auto& t : ties_) out.push_back(response_.params[static_cast<std::size_t>(t.first)].name);
   if (has_chin_) out.push_back(response_.params[static_cast<std::size_t>(jaw_)].name);
+  return out;
+}
+
+std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> RuleEstimator::explain(const std::vector<Real>& c) const {
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> out;
+  if (has_chin_) out.emplace_back(chin_.last, model_shift(chin_, c));
+  for (const Rule& r : rules_) out.emplace_back(r.last, model_shift(r, c));
   return out;
 }
 
@@ -646,16 +709,70 @@ Status RuleEstimator::make_patch(Rule* r, const std::vector<FeatureContour>& con
       if ((Eigen::Vector2d(rc.rest.col(j)) - at).norm() <= options_.patch_px) r->patch.push_back(j);
   }
   if (r->patch.size() < 3) return Status::error("rules: the " + r->contour + " outline has no patch around its feature point");
+  // the window: the patch's arc along the outline, widened by 12 points on either side
+  {
+    const Index K = rc.rest.cols();
+    std::vector<Index> sorted = r->patch;
+    std::sort(sorted.begin(), sorted.end());
+    Index start = sorted.front(), end = sorted.back();
+    if (rc.closed) {
+      // the arc starts after the largest gap between consecutive patch points (cyclically)
+      Index gap = sorted.front() + K - sorted.back(), at = 0;
+      for (std::size_t i = 1; i < sorted.size(); ++i)
+        if (sorted[i] - sorted[i - 1] > gap) {
+          gap = sorted[i] - sorted[i - 1];
+          at = static_cast<Index>(i);
+        }
+      start = sorted[static_cast<std::size_t>(at)];
+      end = sorted[static_cast<std::size_t>((at + static_cast<Index>(sorted.size()) - 1) % static_cast<Index>(sorted.size()))];
+      if (end < start) end += K;
+    }
+    constexpr Index kWiden = 12;
+    r->window.clear();
+    if (rc.closed && end - start + 2 * kWiden + 1 >= K) {
+      for (Index j = 0; j < K; ++j) r->window.push_back(j);
+    } else {
+      for (Index j = start - kWiden; j <= end + kWiden; ++j) {
+        if (rc.closed) r->window.push_back(((j % K) + K) % K);
+        else if (j >= 0 && j < K) r->window.push_back(j);
+      }
+    }
+    r->tracked_hint.assign(r->patch.size(), -1);
+    r->patch_in_window.clear();
+    for (Index j : r->patch)
+      r->patch_in_window.push_back(static_cast<Index>(std::find(r->window.begin(), r->window.end(), j) - r->window.begin()));
+  }
   const FeatureContour* t = find_tracked(contours, r->contour);
   if (!t) return Status::error("rules: no tracked contour '" + r->contour + "'");
   const std::vector<Real> all = outline_offsets(rc.rest, *t, options_.max_match_distance);
   r->offset.clear();
   for (Index j : r->patch) r->offset.push_back(all[static_cast<std::size_t>(j)]);
+  r->point0 = feature_point(t->points, t->closed, r->point, midline_x_);
+  // how well the patch pins each direction: along a straight stretch only the normal one
+  Eigen::Matrix2d H = Eigen::Matrix2d::Zero();
+  const Index K = rc.rest.cols();
+  for (Index j : r->patch) {
+    Index a = j - 1, b = j + 1;
+    if (rc.closed) {
+      a = (a + K) % K;
+      b = b % K;
+    } else {
+      a = std::max<Index>(a, 0);
+      b = std::min<Index>(b, K - 1);
+    }
+    const Eigen::Vector2d tg = (rc.rest.col(b) - rc.rest.col(a)).normalized();
+    const Eigen::Vector2d nrm(-tg.y(), tg.x());
+    H += nrm * nrm.transpose();
+  }
+  H /= static_cast<Real>(r->patch.size());
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(H);
+  r->whiten = eig.operatorSqrt();
   return Status::success();
 }
 
 Eigen::Vector2d RuleEstimator::patch_shift(const Rule& r, const Matrix2X& poly, bool closed,
-                                           const std::vector<Real>* offsets, Eigen::Vector2d start) const {
+                                           const std::vector<Real>* offsets, Eigen::Vector2d start,
+                                           std::vector<Index>* hints) const {
   const ResponseContour& rc = response_.contours[r.k];
   Eigen::Vector2d d = start;
   for (int it = 0; it < 6; ++it) {
@@ -665,7 +782,8 @@ Eigen::Vector2d RuleEstimator::patch_shift(const Rule& r, const Matrix2X& poly, 
       const Real off = offsets ? (*offsets)[i] : 0.0;
       if (!std::isfinite(off)) continue;
       const Eigen::Vector2d q = Eigen::Vector2d(rc.rest.col(r.patch[i])) + d;
-      const CurveMatch m = closest_on_polyline(poly, closed, q);
+      const CurveMatch m = hints ? closest_on_polyline(poly, closed, q, (*hints)[i], 6) : closest_on_polyline(poly, closed, q);
+      if (hints) (*hints)[i] = m.segment;
       if (!m.interior || m.distance > options_.max_match_distance) continue;
       const Real res = m.normal.dot(q - m.point) - off;
       H += m.normal * m.normal.transpose();
@@ -675,26 +793,59 @@ Eigen::Vector2d RuleEstimator::patch_shift(const Rule& r, const Matrix2X& poly, 
     H.diagonal().array() += 1e-3 * (H.trace() + 1e-9);
     const Eigen::Vector2d step = -H.ldlt().solve(g);
     d += step;
-    if (step.norm() < 1e-5) break;
+    if (step.norm() < 1e-4) break;
   }
   return d;
 }
 
+Matrix2X RuleEstimator::predict(std::size_t k, const std::vector<Index>& ids, const std::vector<Real>& c) const {
+  const ResponseContour& rc = response_.contours[k];
+  const std::size_t P = response_.params.size();
+  Matrix2X q(2, static_cast<Index>(ids.size()));
+  for (std::size_t i = 0; i < ids.size(); ++i) {
+    const Index j = ids[i];
+    Eigen::Vector2d v;
+    if (!local_) {
+      v = rc.rest.col(j);
+      for (std::size_t p = 0; p < P; ++p)
+        if (c[p] != 0) v += rc.linear[p].col(j) * c[p] + rc.quadratic[p].col(j) * (c[p] * c[p]);
+      for (const CrossTerm& t : response_.cross)
+        v += t.term[k].col(j) * (c[static_cast<std::size_t>(t.p)] * c[static_cast<std::size_t>(t.q)]);
+    } else {
+      v = registration_.apply(local_->base[k].col(j));
+      for (std::size_t p = 0; p < P; ++p) {
+        const Real d = c[p] - local_->x_ref[p];
+        if (d == 0) continue;
+        if (!local_->jacobian[p].empty()) v += registration_.linear() * local_->jacobian[p][k].col(j) * d;
+        else v += response_.derivative(k, j, p, local_->x_ref) * d;
+      }
+    }
+    q.col(static_cast<Index>(i)) = v;
+  }
+  return q;
+}
+
 Eigen::Vector2d RuleEstimator::model_shift(const Rule& r, const std::vector<Real>& c) const {
-  // start from the mean displacement of the patch points (the model knows its correspondences)
-  const Matrix2X pred = response_.predict(r.k, c);
+  // the predicted outline around the patch only; start from the patch points' mean displacement
+  // (the model knows its correspondences)
+  const Matrix2X pred = predict(r.k, r.window, c);
   Eigen::Vector2d start = Eigen::Vector2d::Zero();
-  for (Index j : r.patch) start += pred.col(j) - response_.contours[r.k].rest.col(j);
+  for (std::size_t i = 0; i < r.patch.size(); ++i)
+    start += pred.col(r.patch_in_window[i]) - response_.contours[r.k].rest.col(r.patch[i]);
   start /= static_cast<Real>(r.patch.size());
-  return patch_shift(r, pred, response_.contours[r.k].closed, nullptr, start);
+  const bool whole = r.window.size() == static_cast<std::size_t>(response_.contours[r.k].rest.cols());
+  std::vector<Index> hints = r.patch_in_window;  // each patch point starts on its own segment
+  return patch_shift(r, pred, whole && response_.contours[r.k].closed, nullptr, start, &hints);
 }
 
 Status RuleEstimator::calibrate(const std::vector<FeatureContour>& contours) {
   std::string why;
   if (!response_.is_valid(&why)) return Status::error("model response: " + why);
   if (!options_.is_valid(&why)) return Status::error("estimator options: " + why);
-  if (options_.register_first_frame)
-    response_ = registered(response_, register_similarity(response_, contours, options_.max_match_distance));
+  if (options_.register_first_frame) {
+    registration_ = register_similarity(response_, contours, options_.max_match_distance);
+    response_ = registered(response_, registration_);
+  }
   midline_x_ = response_.head_centre.x();
   for (Rule& r : rules_) {
     if (Status s = make_patch(&r, contours); !s) return s;
@@ -724,7 +875,7 @@ Status RuleEstimator::calibrate(const std::vector<FeatureContour>& contours) {
   return Status::success();
 }
 
-ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& contours) {
+ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& contours, const LocalModel* local) {
   ContractionEstimate out;
   const std::size_t P = response_.params.size();
   out.values.assign(P, 0);
@@ -732,6 +883,13 @@ ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& c
     out.status = Status::error("rules: calibrate() on the first frame first");
     return out;
   }
+  const bool local_ok = local && local->x_ref.size() == P && local->base.size() == response_.contours.size() &&
+                        local->jacobian.size() == P;
+  local_ = local_ok ? local : nullptr;
+  struct Reset {
+    const LocalModel** p;
+    ~Reset() { *p = nullptr; }
+  } reset{&local_};
   const Eigen::Vector2d centre = response_.head_centre;
   // 5. head reference frame: a rigid point-to-line fit of the stable hairline points
   const FeatureContour* hair = find_tracked(contours, "hairline");
@@ -772,6 +930,7 @@ ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& c
     return q;
   };
   std::vector<Real> c(P, 0.0);
+  if (local_) c = local_->x_ref;
   // small bounded Gauss-Newton: params `ids` so that the model's patch shifts match `meas`
   auto fit = [&](const std::vector<const Rule*>& rules, const std::vector<Eigen::Vector2d>& meas,
                  const std::vector<Index>& ids, Real* ss) {
@@ -783,29 +942,44 @@ ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& c
       hi[i] = par.upper;
       x[i] = std::clamp(c[static_cast<std::size_t>(ids[static_cast<std::size_t>(i)])], par.lower, par.upper);
     }
-    auto residual = [&](const Eigen::VectorXd& v) {
+    // rows[q] false: rule q does not depend on the parameter perturbed (its value is copied)
+    auto residual = [&](const Eigen::VectorXd& v, const Eigen::VectorXd* base, const std::vector<char>* rows) {
       std::vector<Real> cc = c;
       for (Index i = 0; i < m; ++i) cc[static_cast<std::size_t>(ids[static_cast<std::size_t>(i)])] = v[i];
+      apply_ties(&cc);
       Eigen::VectorXd r(2 * static_cast<Index>(rules.size()));
-      for (std::size_t q = 0; q < rules.size(); ++q) r.segment<2>(2 * static_cast<Index>(q)) = model_shift(*rules[q], cc) - meas[q];
+      for (std::size_t q = 0; q < rules.size(); ++q) {
+        if (base && rows && !(*rows)[q]) {
+          r.segment<2>(2 * static_cast<Index>(q)) = base->segment<2>(2 * static_cast<Index>(q));
+          continue;
+        }
+        r.segment<2>(2 * static_cast<Index>(q)) = rules[q]->whiten * (model_shift(*rules[q], cc) - meas[q]);
+      }
       return r;
     };
-    Eigen::VectorXd r = residual(x);
+    Eigen::VectorXd r = residual(x, nullptr, nullptr);
+    // which rules each parameter moves, from the first finite differences
+    std::vector<std::vector<char>> depends(static_cast<std::size_t>(m), std::vector<char>(rules.size(), 1));
     for (int it = 0; it < 12; ++it) {
       Eigen::MatrixXd J(r.size(), m);
       for (Index i = 0; i < m; ++i) {
         Eigen::VectorXd xp = x;
         const Real h = 0.02 * (hi[i] - lo[i]);
         xp[i] = x[i] + h <= hi[i] ? x[i] + h : x[i] - h;
-        J.col(i) = (residual(xp) - r) / (xp[i] - x[i]);
+        std::vector<char>& dep = depends[static_cast<std::size_t>(i)];
+        const Eigen::VectorXd rp = residual(xp, &r, it == 0 ? nullptr : &dep);
+        J.col(i) = (rp - r) / (xp[i] - x[i]);
+        if (it == 0)
+          for (std::size_t q = 0; q < rules.size(); ++q)
+            dep[q] = J.col(i).segment<2>(2 * static_cast<Index>(q)).cwiseAbs().maxCoeff() > 1e-9 ? 1 : 0;
       }
       Eigen::VectorXd xn = x;
       const Eigen::VectorXd bb = J * x - r;
       bounded_least_squares(J, bb, Eigen::VectorXd::Constant(m, 1e-9), lo, hi, &xn);
       const Real change = ((xn - x).array() / (hi - lo).array()).abs().maxCoeff();
       x = xn;
-      r = residual(x);
-      if (change < 1e-5) break;
+      r = residual(x, nullptr, nullptr);
+      if (change < 1e-4) break;
     }
     for (Index i = 0; i < m; ++i) c[static_cast<std::size_t>(ids[static_cast<std::size_t>(i)])] = x[i];
     *ss += r.squaredNorm();
@@ -823,7 +997,9 @@ ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& c
   if (has_chin_) {
     const FeatureContour* chin = find_tracked(contours, "chin");
     if (chin) {
-      chin_.last = patch_shift(chin_, to_head(chin->points), chin->closed, &chin_.offset, chin_.last);
+      const Matrix2X pts = to_head(chin->points);
+      const Eigen::Vector2d start = feature_point(pts, chin->closed, Point::average, midline_x_) - chin_.point0;
+      chin_.last = patch_shift(chin_, pts, chin->closed, &chin_.offset, start, &chin_.tracked_hint);
       rules.push_back(&chin_);
       meas.push_back(chin_.last);
       ids.push_back(jaw_);
@@ -834,13 +1010,16 @@ ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& c
     if (!t) continue;
     const Matrix2X pts = to_head(t->points);
     for (std::size_t ri : g.rules) {
-      rules_[ri].last = patch_shift(rules_[ri], pts, t->closed, &rules_[ri].offset, rules_[ri].last);
+      const Eigen::Vector2d start = feature_point(pts, t->closed, rules_[ri].point, midline_x_) - rules_[ri].point0;
+      rules_[ri].last = patch_shift(rules_[ri], pts, t->closed, &rules_[ri].offset,
+                                    start.allFinite() ? start : rules_[ri].last, &rules_[ri].tracked_hint);
       rules.push_back(&rules_[ri]);
       meas.push_back(rules_[ri].last);
       ids.push_back(rules_[ri].param);
     }
   }
   if (!ids.empty()) nres += fit(rules, meas, ids, &ss);
+  apply_ties(&c);
   out.values = c;
   out.rms_residual = nres ? std::sqrt(ss / nres) : 0;
   return out;

@@ -3,6 +3,7 @@
 #include "physface/analysis/feature_tracker.h"
 
 #include <chrono>
+#include <algorithm>
 #include <cmath>
 #include <set>
 #include <sstream>
@@ -66,6 +67,7 @@ bool TrackerOptions::is_valid(std::string* why) const {
   if (!(coarse_sigma >= 0 && coarse_sigma <= 20)) return fail("coarse_sigma must lie in [0, 20] px");
   if (!(coarse_p >= 0 && std::isfinite(coarse_p))) return fail("coarse_p must be >= 0");
   if (coarse_iterations < 0) return fail("coarse_iterations must be >= 0");
+  if (normal_check_every < 0 || normal_check_every > 1000) return fail("normal_check_every must lie in 0..1000");
   return true;
 }
 
@@ -136,17 +138,68 @@ TrackSummary FeatureTracker::track(const cv::Mat& frame) {
     }
     out.iterations += s.iterations;
   }
-  const SnakeSummary s = evolve_snake(fine_, options_.snake, &set_);
-  if (!s.status) {
-    out.status = s.status;
-    return out;
+  if (options_.normal_check_every <= 0) {
+    const SnakeSummary s = evolve_snake(fine_, options_.snake, &set_);
+    if (!s.status) {
+      out.status = s.status;
+      return out;
+    }
+    out.iterations += s.iterations;
+    out.converged = s.converged;
+    out.final_max_motion = s.final_max_motion;
+  } else {
+    // chunks of steps; converged when the motion across the contours per step is below tolerance
+    SnakeOptions so = options_.snake;
+    so.tolerance = 0;
+    int done = 0;
+    while (done < options_.snake.max_iterations) {
+      so.max_iterations = std::min(options_.normal_check_every, options_.snake.max_iterations - done);
+      const Matrix2X before = set_.x;
+      const SnakeSummary s = evolve_snake(fine_, so, &set_);
+      if (!s.status) {
+        out.status = s.status;
+        return out;
+      }
+      done += s.iterations;
+      out.final_max_motion = s.final_max_motion;
+      out.normal_motion = max_normal_motion(before) / std::max(s.iterations, 1);
+      if (out.normal_motion < options_.snake.tolerance) {
+        out.converged = true;
+        break;
+      }
+    }
+    out.iterations += done;
   }
-  out.iterations += s.iterations;
-  out.converged = s.converged;
-  out.final_max_motion = s.final_max_motion;
   out.snake_seconds = seconds_since(t1);
   ++frames_;
   return out;
+}
+
+Real FeatureTracker::max_normal_motion(const Matrix2X& before) const {
+  Real worst = 0;
+  for (const SnakeContour& c : set_.contours) {
+    for (Index k = 0; k < c.size; ++k) {
+      const Index i = c.begin + k;
+      Index a = k - 1, b = k + 1;
+      if (c.closed) {
+        a = (a + c.size) % c.size;
+        b = b % c.size;
+      } else {
+        a = std::max<Index>(a, 0);
+        b = std::min<Index>(b, c.size - 1);
+      }
+      Eigen::Vector2d t = set_.x.col(c.begin + b) - set_.x.col(c.begin + a);
+      const Real len = t.norm();
+      const Eigen::Vector2d d = set_.x.col(i) - before.col(i);
+      if (len < 1e-12) {
+        worst = std::max(worst, d.norm());
+        continue;
+      }
+      t /= len;
+      worst = std::max(worst, std::abs(d.x() * t.y() - d.y() * t.x()));
+    }
+  }
+  return worst;
 }
 
 std::vector<FeatureContour> FeatureTracker::contours() const {

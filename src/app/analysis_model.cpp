@@ -390,7 +390,7 @@ Controls ModelRefiner::controls_of(const std::vector<Real>& values) const {
   return c;
 }
 
-ContractionEstimate ModelRefiner::refine(ModelEstimator& est, const std::vector<FeatureContour>& contours,
+ContractionEstimate ModelRefiner::refine(const std::function<ContractionEstimate(const LocalModel&)>& solve,
                                          const ContractionEstimate& initial) {
   ContractionEstimate e = initial;
   if (!e.status) return e;
@@ -402,8 +402,8 @@ ContractionEstimate ModelRefiner::refine(ModelEstimator& est, const std::vector<
     ++settles_;
     lm.base = sampled_outlines(world_, makeup_, view_, sampling_, state_);
     // finite differences for the active parameters, reused while the estimate stays close
-    bool stale = x_jacobian_.size() != P;
-    for (std::size_t p = 0; p < P && !stale; ++p) {
+    bool stale = options_.finite_differences && x_jacobian_.size() != P;
+    for (std::size_t p = 0; p < P && !stale && options_.finite_differences; ++p) {
       const Real range = params_[p].upper - params_[p].lower;
       const bool active = lm.x_ref[p] - params_[p].lower > options_.active * range;
       if (active != !jacobian_[p].empty() || std::abs(lm.x_ref[p] - x_jacobian_[p]) > options_.refresh * range) stale = true;
@@ -426,8 +426,9 @@ ContractionEstimate ModelRefiner::refine(ModelEstimator& est, const std::vector<
       }
       x_jacobian_ = lm.x_ref;
     }
-    lm.jacobian = jacobian_;
-    const ContractionEstimate next = est.estimate(contours, &lm);
+    if (options_.finite_differences) lm.jacobian = jacobian_;
+    else lm.jacobian.assign(P, {});
+    const ContractionEstimate next = solve(lm);
     if (!next.status) break;
     e = next;
   }

@@ -121,7 +121,8 @@ Status build_feature_response(const World& world, const Makeup& makeup, const An
 /// when the estimate has moved; the response table's derivatives for the others) and solves again.
 struct RefineOptions {
   int iterations = 2;         // settle-and-solve rounds per frame (0: the response table alone)
-  Real active = 0.03;         // parameters above this fraction of their range get finite differences
+  bool finite_differences = false;  // finite-difference columns for the active parameters (else the table's)
+  Real active = 0.03;         // parameters above this fraction of their range count as active
   Real step = 0.05;           // finite-difference step, fraction of the range (the jaw: 1 degree)
   Real refresh = 0.08;        // recompute the differences when a parameter moved this far (fraction of range)
 };
@@ -130,8 +131,8 @@ class ModelRefiner {
  public:
   ModelRefiner(const World& world, const Makeup& makeup, const AnalysisView& view, const ResponseSampling& sampling,
                const RefineOptions& options);
-  /// Refines `estimate` (from estimator.estimate(contours)) for these tracked contours.
-  ContractionEstimate refine(ModelEstimator& estimator, const std::vector<FeatureContour>& contours,
+  /// Refines `estimate`: settles at it, linearises, and calls solve(local model) again, options.iterations times.
+  ContractionEstimate refine(const std::function<ContractionEstimate(const LocalModel&)>& solve,
                              const ContractionEstimate& estimate);
   /// The model settled at the last refined estimate (for rendering), and its controls.
   const SimState& state() const { return state_; }

@@ -26,6 +26,8 @@ int main(int argc, char** argv) {
   reg(add_bench);
   reg(add_demo);
   reg(add_panel);
+  reg(add_synth_video);
+  reg(add_analyze);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

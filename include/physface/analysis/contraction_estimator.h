@@ -113,6 +113,14 @@ struct EstimatorOptions {
   Real stable_hairline_px = 0.6;
   /// Rules: the contour within this distance (px) of a feature point measures its motion.
   Real patch_px = 4.0;
+  /// Rules: muscles that follow a ruled muscle in a fixed ratio (follower = ratio x leader), for a
+  /// face model that splits one of the paper's muscles into several actuators (the default face's
+  /// medial frontalis strand follows the inner frontalis 0.6 : 1, as in FACS AU 1).
+  struct Tie {
+    std::string follower, leader;
+    Real ratio = 1;
+  };
+  std::vector<Tie> rule_ties;
   bool is_valid(std::string* why) const;
 };
 
@@ -132,8 +140,12 @@ struct CurveMatch {
   Eigen::Vector2d normal = Eigen::Vector2d::Zero();
   Real distance = 0;
   bool interior = false;
+  Index segment = -1;  // the segment (from node `segment` to the next) the point lies on
 };
 CurveMatch closest_on_polyline(const Matrix2X& poly, bool closed, const Eigen::Vector2d& p);
+/// The same, searching only the segments within `window` of `hint` (a previous match's segment)
+/// and falling back to the whole polyline when the best lies at the window's edge or hint < 0.
+CurveMatch closest_on_polyline(const Matrix2X& poly, bool closed, const Eigen::Vector2d& p, Index hint, Index window);
 
 /// A linearisation of the model's outlines about x_ref, from the settled model itself (the app layer
 /// settles the model at x_ref and, for the parameters in `jacobian`, at small steps from it):
@@ -166,6 +178,7 @@ class ModelEstimator {
   EstimatorOptions options_;
   std::vector<std::vector<Real>> offset_;  // per contour, per point: signed distance at calibration
   std::vector<std::vector<Real>> weight_;  // per contour, per point: corner weight
+  std::vector<std::vector<Index>> hint_;   // per contour, per point: the tracked segment matched last
   std::vector<Index> tracked_index_;       // per response contour: index in the tracked set (-1: absent)
   std::vector<std::string> tracked_names_;
   Eigen::VectorXd x_;                      // params then tx, ty, roll (rad)
@@ -187,11 +200,21 @@ class RuleEstimator {
  public:
   RuleEstimator(const FeatureResponse& response, const EstimatorOptions& options);
   Status calibrate(const std::vector<FeatureContour>& contours);
-  ContractionEstimate estimate(const std::vector<FeatureContour>& contours);
+  /// `local` (optional): the model settled at a previous estimate and linearised there, in place of
+  /// the response table (as for the model estimator).
+  ContractionEstimate estimate(const std::vector<FeatureContour>& contours, const LocalModel* local = nullptr);
   /// The parameters the rules estimate (others stay 0): names.
   std::vector<std::string> estimated() const;
+  /// The muscles T&W90 §6.5 names, as the default face calls them (each needs its contour).
+  static const std::vector<std::string>& paper_muscles();
+  /// Per rule (chin first): the measured shift of its point in the last estimate() and the model's
+  /// shift for parameters c (for diagnostics and tests).
+  std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> explain(const std::vector<Real>& c) const;
 
-  /// A named feature point of a contour (T&W90 §6.5's "endpoints", "uppermost", "innermost", ...).
+  /// A named feature point of a contour (T&W90 §6.5's "endpoints", "uppermost", "innermost", ...):
+  /// the extremes to the left, right and top, the brow's inner, centre and outer points (on its
+  /// upper edge at 15, 50 and 85 % of its width from the inner end), and the average (the area
+  /// centroid of a closed contour).
   enum class Point { left_end, right_end, top, inner, centre, outer, average };
   /// The point of a contour (2 x m). `midline_x` tells inner from outer for the brows.
   static Eigen::Vector2d feature_point(const Matrix2X& contour, bool closed, Point which, Real midline_x);
@@ -203,8 +226,13 @@ class RuleEstimator {
     Index param;                 // index in the response's params (-1: the jaw rule's own)
     std::size_t k = 0;           // response contour index
     std::vector<Index> patch;    // response points around the feature point
+    std::vector<Index> window;   // the patch and its neighbours along the outline, in order
+    std::vector<Index> patch_in_window;  // where each patch point sits in `window`
+    std::vector<Index> tracked_hint;     // per patch point: the tracked segment matched last
     std::vector<Real> offset;    // their calibration offsets
-    Eigen::Vector2d last = Eigen::Vector2d::Zero();  // the previous frame's measured shift (warm start)
+    Eigen::Vector2d last = Eigen::Vector2d::Zero();  // the last measured shift
+    Eigen::Vector2d point0 = Eigen::Vector2d::Zero();  // the tracked feature point at calibration
+    Eigen::Matrix2d whiten = Eigen::Matrix2d::Identity();  // sqrt of the patch's normal information
   };
   struct Group {  // muscles solved together from their points (one brow, the mouth corners, ...)
     std::vector<std::size_t> rules;
@@ -212,10 +240,16 @@ class RuleEstimator {
   };
   Status make_patch(Rule* r, const std::vector<FeatureContour>& contours) const;
   /// Displacement of a rule's patch against a polyline (offsets subtracted), by 2-D point-to-line ICP.
+  /// `hints` (optional, per patch point, in/out): the polyline segment each point matched last.
   Eigen::Vector2d patch_shift(const Rule& r, const Matrix2X& poly, bool closed, const std::vector<Real>* offsets,
-                              Eigen::Vector2d start) const;
+                              Eigen::Vector2d start, std::vector<Index>* hints = nullptr) const;
   /// The model's displacement of a rule's patch for parameters c.
   Eigen::Vector2d model_shift(const Rule& r, const std::vector<Real>& c) const;
+  /// The model's outline k for parameters c (the response table, or local_ when set), at the
+  /// outline points `ids` only.
+  Matrix2X predict(std::size_t k, const std::vector<Index>& ids, const std::vector<Real>& c) const;
+  const LocalModel* local_ = nullptr;
+  Similarity2 registration_;
 
   FeatureResponse response_;
   EstimatorOptions options_;
@@ -223,6 +257,8 @@ class RuleEstimator {
   std::vector<Group> groups_;
   Rule chin_;
   bool has_chin_ = false;
+  std::vector<std::pair<Index, std::pair<Index, Real>>> ties_;  // follower -> (leader, ratio)
+  void apply_ties(std::vector<Real>* c) const;
   Index jaw_ = -1;
   Real midline_x_ = 0;
   std::vector<Index> stable_hairline_;    // model hairline points used for the head frame

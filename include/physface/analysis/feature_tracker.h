@@ -49,8 +49,15 @@ struct TrackerOptions {
   Real coarse_sigma = 0.0;
   Real coarse_p = 0.004;       // image force strength of the coarse pass
   int coarse_iterations = 200; // at most this many steps of the coarse pass
-  /// Start each frame from x_t + (x_t - x_{t-1}) (constant-velocity prediction) instead of x_t.
-  bool predict_motion = false;
+  /// Start each frame from x_t + (x_t - x_{t-1}) (constant-velocity prediction) instead of x_t
+  /// (beyond the paper: halves the steps per frame on smooth motion). false: from x_t (§6.4).
+  bool predict_motion = true;
+  /// > 0: the convergence test looks only at motion across the contours. The snakes are evolved in
+  /// chunks of this many steps and stop when no node moved along its contour's normal by more than
+  /// snake.tolerance per step over a chunk; nodes sliding along a feature (which no image force
+  /// stops on a smooth edge, and which does not change the traced curve) no longer keep them going.
+  /// 0: the snake's own test (largest node motion in any direction, every step).
+  int normal_check_every = 10;
 
   bool is_valid(std::string* why) const;
 };
@@ -59,6 +66,7 @@ struct TrackerOptions {
 struct TrackSummary {
   Status status;
   int iterations = 0;          // snake steps (both passes)
+  Real normal_motion = 0;      // pixels per step across the contours in the last chunk (normal test)
   bool converged = false;      // the final pass met the snake tolerance
   Real final_max_motion = 0;   // pixels, last step
   double potential_seconds = 0;
@@ -82,6 +90,7 @@ class FeatureTracker {
   int height() const { return height_; }
 
  private:
+  Real max_normal_motion(const Matrix2X& before) const;
   TrackerOptions options_;
   std::vector<std::string> names_;
   SnakeSet set_;

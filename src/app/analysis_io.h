@@ -1,0 +1,73 @@
+#pragma once
+// Files of the analysis commands: contour JSON, CSV tables, the synthetic camera, the model's
+// response cache, input frames (video or image folder), and an output directory that appears only
+// when everything in it has been written.
+#include <string>
+#include <vector>
+
+#include <opencv2/core.hpp>
+
+#include "app/analysis_model.h"
+
+namespace physface {
+
+/// {"contours": [{"name": "lips", "closed": true, "points": [[x, y], ...]}, ...]} (pixels, x right,
+/// y down, pixel centres at integers). Errors name the file and the entry.
+Status read_contours_json(const std::string& path, std::vector<FeatureContour>* out);
+std::string contours_json(const std::vector<FeatureContour>& contours, int indent = 1);
+
+/// Writes `text` to path through a temporary file in the same directory and a rename.
+Status write_text_file(const std::string& path, const std::string& text);
+
+/// A CSV table: a header row and numeric rows (NaN written as an empty cell).
+struct CsvTable {
+  std::vector<std::string> header;
+  std::vector<std::vector<double>> rows;
+};
+std::string csv_text(const CsvTable& table);
+/// Reads a numeric CSV with a header row.
+Status read_csv(const std::string& path, CsvTable* out);
+
+/// The synthetic camera: the view and the head rotation centre (camera.json).
+struct CameraFile {
+  AnalysisView view;
+  Eigen::Vector2d head_centre = Eigen::Vector2d::Zero();
+  std::string scene;
+};
+std::string camera_json(const CameraFile& c);
+Status read_camera_json(const std::string& path, CameraFile* out);
+
+/// The model's feature response with the view it was computed for (cache file).
+Status write_response_cache(const std::string& path, const FeatureResponse& r, const CameraFile& key);
+/// Fails (with a reason) when the file does not exist, is malformed or was made for another view,
+/// scene or parameter set.
+Status read_response_cache(const std::string& path, const CameraFile& key, const std::vector<EstimatorParameter>& params,
+                           FeatureResponse* out);
+
+/// The frames of INPUT: a video file, a folder of images (png, jpg, bmp, tif, pgm; sorted by
+/// name), or a synth-video directory (its frames/ folder). 8-bit grey. Fails on an unreadable or
+/// empty input and on frames whose size differs from the first. `fps` gets the video's rate (or 25).
+Status read_frames(const std::string& input, int max_frames, std::vector<cv::Mat>* frames, double* fps,
+                   std::string* frame_dir);
+
+/// An output directory written in a hidden staging directory next to it and moved into place by
+/// commit(); destroyed uncommitted (an error) it removes everything it wrote.
+class StagedDirectory {
+ public:
+  /// Throws UsageError when the parent directory does not exist or is not writable.
+  explicit StagedDirectory(const std::string& final_dir);
+  ~StagedDirectory();
+  StagedDirectory(const StagedDirectory&) = delete;
+  StagedDirectory& operator=(const StagedDirectory&) = delete;
+  /// Path of a file inside the staging directory (sub-directories are created).
+  std::string path(const std::string& relative) const;
+  /// Moves the staged files into the final directory (replacing files of the same name).
+  void commit();
+  const std::string& final_dir() const { return final_; }
+
+ private:
+  std::string final_, stage_;
+  bool committed_ = false;
+};
+
+}  // namespace physface
