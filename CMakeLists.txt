@@ -75,6 +75,24 @@ target_include_directories(physface PRIVATE src)
 target_link_libraries(physface PRIVATE physface_session physface_core physface_io physface_render physface_analysis
   CLI11::CLI11 nlohmann_json::nlohmann_json PkgConfig::TOMLPP benchmark::benchmark ${OpenCV_LIBS})
 
+# bench/: the baselines `physface bench` measures against (plain reference RK2, float vs double
+# solver, Bullet btSoftBody); compiled into the executable's bench only, not into the libraries
+option(PHYSFACE_WITH_BULLET "Build the Bullet btSoftBody baseline of physface bench when Bullet is found" ON)
+add_library(physface_bench_baselines STATIC bench/plain_reference.cpp bench/precision.cpp bench/bullet_baseline.cpp)
+target_include_directories(physface_bench_baselines PUBLIC bench)
+target_link_libraries(physface_bench_baselines PUBLIC physface_core)
+if(PHYSFACE_WITH_BULLET)
+  pkg_check_modules(BULLET IMPORTED_TARGET bullet)
+endif()
+if(BULLET_FOUND)
+  target_link_libraries(physface_bench_baselines PRIVATE PkgConfig::BULLET)
+  target_compile_definitions(physface_bench_baselines PRIVATE PHYSFACE_HAVE_BULLET)
+  message(STATUS "physface bench: Bullet ${BULLET_VERSION} btSoftBody baseline enabled")
+else()
+  message(STATUS "physface bench: Bullet not found (Debian: libbullet-dev), the btSoftBody baseline is skipped")
+endif()
+target_link_libraries(physface PRIVATE physface_bench_baselines)
+
 if(PHYSFACE_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)

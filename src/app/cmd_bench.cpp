@@ -3,6 +3,7 @@
 #include <benchmark/benchmark.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -10,9 +11,11 @@
 #include <iomanip>
 #include <iostream>
 
-#include "app/bench_reference.h"
+#include "plain_reference.h"
 #include "app/commands.h"
 #include "app/bench_accuracy.h"
+#include "app/bench_extreme.h"
+#include "app/bench_speed.h"
 #include "app/face_view.h"
 
 namespace physface {
@@ -36,21 +39,34 @@ Runner add_bench(CLI::App& app) {
   sub->add_option("-o,--output", *out, "directory for results.json and results.md");
   auto render = std::make_shared<bool>(true);
   auto suite = std::make_shared<std::string>("speed");
-  sub->add_option("--suite", *suite, "speed | work-precision | stability | all")->capture_default_str();
+  sub->add_option("--suite", *suite, "speed | work-precision | stability | extreme | scaling | peers | all")
+      ->capture_default_str();
   sub->add_flag("--render,!--no-render", *render, "also measure frames/s of the default face at 512x512");
   return [quick, scenes, out, render, suite] {
     if (!out->empty() && !std::filesystem::is_directory(*out))
       throw UsageError{*out + ": the output directory does not exist"};
-    if (*suite != "speed" && *suite != "work-precision" && *suite != "stability" && *suite != "all")
-      throw UsageError{"--suite '" + *suite + "': expected speed, work-precision, stability or all"};
+    const std::vector<std::string> suites{"speed", "work-precision", "stability", "extreme", "scaling", "peers", "all"};
+    if (std::find(suites.begin(), suites.end(), *suite) == suites.end())
+      throw UsageError{"--suite '" + *suite + "': expected speed, work-precision, stability, extreme, scaling, peers or all"};
     if (*suite != "speed") {
-      if (out->empty()) throw UsageError{"--suite " + *suite + " needs -o DIR for its CSV and plots"};
+      if (out->empty()) throw UsageError{"--suite " + *suite + " needs -o DIR for its CSV and tables"};
+      auto wanted = [&](const char* name) { return *suite == name || *suite == "all"; };
       AccuracyOptions a;
       a.quick = *quick;
       a.out_dir = *out;
       a.scenes = *scenes;
-      if (*suite == "work-precision" || *suite == "all") std::cout << run_work_precision(a);
-      if (*suite == "stability" || *suite == "all") std::cout << run_stability_map(a);
+      SpeedOptions sp;
+      sp.quick = *quick;
+      sp.out_dir = *out;
+      sp.max_refine = *quick ? 2 : 3;
+      ExtremeOptions ex;
+      ex.quick = *quick;
+      ex.out_dir = *out;
+      if (wanted("work-precision")) std::cout << run_work_precision(a);
+      if (wanted("stability")) std::cout << run_stability_map(a);
+      if (wanted("extreme")) std::cout << run_extreme_cases(ex);
+      if (wanted("scaling")) std::cout << run_scaling(sp);
+      if (wanted("peers")) std::cout << run_peers(sp);
       if (*suite != "all") return 0;
     }
     std::vector<std::unique_ptr<BenchCase>> cases;

@@ -154,6 +154,7 @@ Status load_scene(const std::string& name_or_path, const std::vector<std::string
       scene.sim.linear_solver = t.string("linear_solver", "cg", {"cg", "ldlt"}) == "ldlt" ? LinearSolver::ldlt : LinearSolver::cg;
       scene.sim.cg_tolerance = t.real("cg_tolerance", scene.sim.cg_tolerance, 0.0, 1.0, true);
       scene.sim.cg_max_iterations = t.integer("cg_max_iterations", scene.sim.cg_max_iterations, 1, 100000);
+      scene.sim.threads = static_cast<int>(t.integer("threads", scene.sim.threads, 1, SimOptions::kMaxThreads));
       t.done();
     }
     {

@@ -37,8 +37,13 @@
 //   and write f (and a, with per-node mass and damping) in one pass that also clears f4.
 // * double throughout: e = |r| - l must hold ~1e-12 relative (tests); float cannot.
 // * Instruction set chosen once at run time (AVX-512F+VL, else AVX2+FMA, else the same layout in
-//   scalar code), so the binary stays portable. Deterministic: fixed order, no threads. Results
-//   agree with the reference to ~1e-15 relative; paths may differ from each other in the last bits.
+//   scalar code), so the binary stays portable. Deterministic: fixed order. Results agree with the
+//   reference to ~1e-15 relative; paths may differ from each other in the last bits.
+// * Threads (models with >= ForceLayout::kParallelMinSprings springs): the layout is built as two
+//   halves cut at the median x plus the terms across the cut. The halves run concurrently (each
+//   writes only its own nodes and its own sink), then one thread adds the cut and the drives; node
+//   loops split into ranges. No per-thread accumulators, no reduction, no atomics, and every node
+//   sums its terms in the same order on 1 or 2 threads: bit-identical results.
 //
 // Measured on the default face (2,256 nodes, 9,546 springs, 852 tets + 852 prisms, 201 drives),
 // one core of the shared 2-core Zen 5 VM (~2 GHz, AVX-512 path), old and new interleaved in one
@@ -67,6 +72,10 @@
 
 #include "sim/forces_internal.h"
 #include "sim/volume_internal.h"
+
+#ifdef _OPENMP
+#include <omp.h>
+#endif
 
 namespace physface {
 
@@ -196,7 +205,7 @@ std::vector<Cell> find_cells(const FaceModel& m, std::vector<char>& spring_used,
   };
   for (std::size_t t = 0; t < m.volumes.size(); ++t) {
     const VolumeElement& tet = m.volumes[t];
-    if (tet.n_nodes != 4) continue;
+    if (tet.n_nodes != 4 || volume_used[t]) continue;
     const auto it = prisms.find({tet.node[0], tet.node[1], tet.node[2]});
     if (it == prisms.end()) continue;
     for (Index p : it->second) {
@@ -231,14 +240,18 @@ std::vector<Cell> find_cells(const FaceModel& m, std::vector<char>& spring_used,
 
 }  // namespace
 
-void build_force_layout(FaceModel& m) {
+namespace {
+
+// The layout of the springs and elements not yet marked used (the others belong to another part),
+// padding slots pointing at sink node `sink_node`.
+ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std::vector<char> volume_used,
+                         Index sink_node) {
   ForceLayout L;
   L.n_nodes = m.n_nodes;
   L.n_springs = m.n_springs;
   L.n_volumes = static_cast<Index>(m.volumes.size());
-  const auto sink = static_cast<std::uint32_t>(4 * m.n_nodes);
+  const auto sink = static_cast<std::uint32_t>(4 * sink_node);
   auto off = [](Index node) { return static_cast<std::uint32_t>(4 * node); };
-  std::vector<char> spring_used(static_cast<std::size_t>(m.n_springs), 0), volume_used(m.volumes.size(), 0);
 
   // cells
   const std::vector<Cell> cells = find_cells(m, spring_used, volume_used);
@@ -395,13 +408,55 @@ void build_force_layout(FaceModel& m) {
       L.prism_scale = std::move(scale), L.prism_rest6 = std::move(rest6);
     }
   }
-  m.force_layout = std::move(L);
+  return L;
+}
+
+}  // namespace
+
+void build_force_layout(FaceModel& m) {
+  const auto n_springs = static_cast<std::size_t>(m.n_springs);
+  if (m.n_springs < ForceLayout::kParallelMinSprings) {
+    m.force_layout = build_layout(m, std::vector<char>(n_springs, 0), std::vector<char>(m.volumes.size(), 0), m.n_nodes);
+    return;
+  }
+  // two halves at the median x of the rest lattice (ties by node id), and the terms across the cut
+  std::vector<Index> by_x(static_cast<std::size_t>(m.n_nodes));
+  for (Index v = 0; v < m.n_nodes; ++v) by_x[v] = v;
+  const auto mid = by_x.begin() + m.n_nodes / 2;
+  std::nth_element(by_x.begin(), mid, by_x.end(), [&](Index a, Index b) {
+    return m.node_rest(0, a) < m.node_rest(0, b) || (m.node_rest(0, a) == m.node_rest(0, b) && a < b);
+  });
+  std::vector<char> half(static_cast<std::size_t>(m.n_nodes), 0);
+  for (auto it = mid; it != by_x.end(); ++it) half[*it] = 1;
+  // part of a term: 0 or 1 if all its nodes lie in that half, else 2
+  std::vector<char> spring_part(n_springs), volume_part(m.volumes.size());
+  for (Index k = 0; k < m.n_springs; ++k)
+    spring_part[k] = half[m.spring_i[k]] == half[m.spring_j[k]] ? half[m.spring_i[k]] : 2;
+  for (std::size_t e = 0; e < m.volumes.size(); ++e) {
+    const VolumeElement& el = m.volumes[e];
+    char p = half[el.node[0]];
+    for (int a = 1; a < el.n_nodes; ++a)
+      if (half[el.node[a]] != p) p = 2;
+    volume_part[e] = p;
+  }
+  ForceLayout top;
+  top.n_nodes = m.n_nodes;
+  top.n_springs = m.n_springs;
+  top.n_volumes = static_cast<Index>(m.volumes.size());
+  for (char p = 0; p < 3; ++p) {
+    std::vector<char> spring_used(n_springs), volume_used(m.volumes.size());
+    for (std::size_t k = 0; k < n_springs; ++k) spring_used[k] = spring_part[k] != p;
+    for (std::size_t e = 0; e < m.volumes.size(); ++e) volume_used[e] = volume_part[e] != p;
+    top.parts.push_back(build_layout(m, std::move(spring_used), std::move(volume_used), p == 2 ? m.n_nodes : m.n_nodes + 1 + p));
+  }
+  m.force_layout = std::move(top);
 }
 
 ForceBuffers make_force_buffers(const FaceModel& model) {
   ForceBuffers b;
-  b.x4.assign(static_cast<std::size_t>(4 * (model.n_nodes + 1)), 0.0);
-  b.f4.assign(static_cast<std::size_t>(4 * (model.n_nodes + 1)), 0.0);
+  const auto size = static_cast<std::size_t>(4 * (model.n_nodes + model.force_layout.n_sinks()));
+  b.x4.assign(size, 0.0);
+  b.f4.assign(size, 0.0);
   return b;
 }
 
@@ -412,8 +467,9 @@ ForceBuffers make_force_buffers(const FaceModel& model) {
 //   cell_kernel<paper, parts>, tet_kernel, prism_kernel   from forces_kernels_internal.h
 //   copy_in(x, x4, n)                   xyz-interleaved positions -> AoS4 (sink node zeroed)
 //   drives(...)                         muscle drive springs into f4
-//   copy_out(f4, f, n, add)             AoS4 -> xyz-interleaved, assigned or added; clears f4
-//   accel_out(...)                      f = f4 and a = (f - gamma v) / m in one pass; clears f4
+//   copy_out(f4, f, n, add)             AoS4 -> xyz-interleaved, assigned or added; clears f4[0, 4n)
+//   accel_out(...)                      f = f4 and a = (f - gamma v) / m in one pass; clears f4[0, 4n)
+// (the sink nodes after the n real ones are cleared by the callers: node ranges can run in parallel)
 // =====================================================================================================
 
 namespace {
@@ -502,7 +558,7 @@ void drives(const std::vector<DriveNode>& dn, const Real* __restrict target, con
 void copy_out(Real* __restrict f4, Real* __restrict f, Index n, bool add) {
   for (Index v = 0; v < n; ++v)
     for (int c = 0; c < 3; ++c) f[3 * v + c] = add ? f[3 * v + c] + f4[4 * v + c] : f4[4 * v + c];
-  std::fill(f4, f4 + 4 * (n + 1), 0.0);
+  std::fill(f4, f4 + 4 * n, 0.0);
 }
 
 // f = f4 and a = w (f - gamma v) per coordinate; f4 is left all zero
@@ -514,7 +570,7 @@ void accel_out(const Real* __restrict inv_m, const Real* __restrict gamma, Real*
       f[i] = f4[4 * k + c];
       a[i] = inv_m[k] * (f[i] - gamma[k] * v[i]);
     }
-  std::fill(f4, f4 + 4 * (n + 1), 0.0);
+  std::fill(f4, f4 + 4 * n, 0.0);
 }
 
 }  // namespace k_scalar
@@ -714,7 +770,7 @@ void copy_out(Real* __restrict f4, Real* __restrict f, Index n, bool add) {
   const Index tail = v;
   for (; v < n; ++v)
     for (int c = 0; c < 3; ++c) f[3 * v + c] = add ? f[3 * v + c] + f4[4 * v + c] : f4[4 * v + c];
-  std::fill(f4 + 4 * tail, f4 + 4 * (n + 1), 0.0);  // the tail nodes and the sink
+  std::fill(f4 + 4 * tail, f4 + 4 * n, 0.0);  // the tail nodes (the caller clears the sinks)
 }
 
 void accel_out(const Real* __restrict inv_m, const Real* __restrict gamma, Real* __restrict f4,
@@ -743,7 +799,7 @@ void accel_out(const Real* __restrict inv_m, const Real* __restrict gamma, Real*
       f[i] = f4[4 * v + c];
       a[i] = inv_m[v] * (f[i] - gamma[v] * vel[i]);
     }
-  std::fill(f4 + 4 * tail, f4 + 4 * (n + 1), 0.0);  // the tail nodes and the sink
+  std::fill(f4 + 4 * tail, f4 + 4 * n, 0.0);  // the tail nodes (the caller clears the sinks)
 }
 
 }  // namespace k_avx2
@@ -945,30 +1001,52 @@ std::atomic<int>& isa_slot() {
 const Kernels& kernels() { return kKernels[isa_slot().load(std::memory_order_relaxed)]; }
 
 // the buffers normally come from make_force_buffers(model); anything smaller is grown once
-void fit(ForceBuffers& b, Index n_nodes) {
-  const auto size = static_cast<std::size_t>(4 * (n_nodes + 1));
+void fit(ForceBuffers& b, const FaceModel& m) {
+  const auto size = static_cast<std::size_t>(4 * (m.n_nodes + m.force_layout.n_sinks()));
   if (b.x4.size() < size) b.x4.assign(size, 0.0);
   if (b.f4.size() < size) b.f4.assign(size, 0.0);
 }
 
-// the springs outside cells: fans, then the plain list
-void run_springs(const Kernels& k, const FaceModel& m, const Real* x4, Real* f4) {
-  const bool paper = m.spring_law == SpringLaw::paper;
-  if (m.force_layout.fan_slots > 0) (paper ? k.fans_paper : k.fans_continuous)(m.force_layout, x4, f4);
-  if (m.force_layout.spring_slots > 0) (paper ? k.springs_paper : k.springs_continuous)(m.force_layout, x4, f4);
+// the sink nodes after the n real ones (copy_out and accel_out clear only the real ones)
+void clear_sinks(const FaceModel& m, Real* f4) {
+  std::fill(f4 + 4 * m.n_nodes, f4 + 4 * (m.n_nodes + m.force_layout.n_sinks()), 0.0);
 }
 
-void run_volumes(const Kernels& k, const FaceModel& m, const Real* x4, Real* f4) {
-  if (m.force_layout.tet_slots > 0) k.tets(m.force_layout, x4, f4);
-  if (m.force_layout.prism_slots > 0) k.prisms(m.force_layout, x4, f4);
+// one layout's terms into f4; parts: 1 springs, 2 volume terms, 3 both. Cells first, then the
+// springs outside cells (fans, then the plain list), then the elements outside cells.
+void run_layout(const Kernels& k, const ForceLayout& L, SpringLaw law, int parts, const Real* x4, Real* f4) {
+  const bool paper = law == SpringLaw::paper;
+  if (L.cell_slots > 0) k.cells[paper][parts](L, x4, f4);
+  if (parts & 1) {
+    if (L.fan_slots > 0) (paper ? k.fans_paper : k.fans_continuous)(L, x4, f4);
+    if (L.spring_slots > 0) (paper ? k.springs_paper : k.springs_continuous)(L, x4, f4);
+  }
+  if (parts & 2) {
+    if (L.tet_slots > 0) k.tets(L, x4, f4);
+    if (L.prism_slots > 0) k.prisms(L, x4, f4);
+  }
 }
 
-// parts: 1 springs, 2 volume terms, 3 both
-void run_cells(const Kernels& k, const FaceModel& m, int parts, const Real* x4, Real* f4) {
-  if (m.force_layout.cell_slots > 0) k.cells[m.spring_law == SpringLaw::paper][parts](m.force_layout, x4, f4);
+// every layout of the model in order (the whole one, or the two halves and the cut)
+void run_all(const Kernels& k, const FaceModel& m, int parts, const Real* x4, Real* f4) {
+  if (m.force_layout.parts.empty()) return run_layout(k, m.force_layout, m.spring_law, parts, x4, f4);
+  for (const ForceLayout& L : m.force_layout.parts) run_layout(k, L, m.spring_law, parts, x4, f4);
 }
 
-// all static forces of eq. 4 into f4 (gravity first, then springs, volumes, drives)
+// positions into x4 and gravity into f4 for nodes [lo, hi) (f4 is zero between calls)
+void start_nodes(const FaceModel& m, const Real* __restrict x, Real* __restrict x4, Real* __restrict f4, Index lo,
+                 Index hi) {
+  for (Index v = lo; v < hi; ++v) {
+    x4[4 * v] = x[3 * v], x4[4 * v + 1] = x[3 * v + 1], x4[4 * v + 2] = x[3 * v + 2], x4[4 * v + 3] = 0;
+  }
+  if (m.has_gravity)
+    for (Index v = lo; v < hi; ++v) {
+      const Real mass = m.node_mass[v];
+      f4[4 * v] = mass * m.gravity.x(), f4[4 * v + 1] = mass * m.gravity.y(), f4[4 * v + 2] = mass * m.gravity.z();
+    }
+}
+
+// all static forces of eq. 4 into f4 (gravity first, then springs, volumes, drives); one layout
 void static_forces_f4(const FaceModel& m, const Kernels& k, const Real* x, const Real* drive_target,
                       ForceBuffers& b) {
   const Index n = m.n_nodes;
@@ -982,10 +1060,78 @@ void static_forces_f4(const FaceModel& m, const Kernels& k, const Real* x, const
       f4[4 * v + 3] = 0;
     }
   }  // else f4 is already zero
-  run_cells(k, m, 3, x4, f4);
-  run_springs(k, m, x4, f4);
-  run_volumes(k, m, x4, f4);
+  run_layout(k, m.force_layout, m.spring_law, 3, x4, f4);
   if (m.has_drives()) k.drives(m.drives, drive_target, x4, f4);
+}
+
+// The partitioned model (ForceLayout::parts): `n_passes` force evaluations in one parallel region,
+// pass p at positions xs[p] giving f (and as[p] = (f - gamma vs[p]) / m when as[p] != nullptr),
+// each followed by after(p, lo, hi) on the coordinates [lo, hi) of the thread's nodes (an update
+// that may compute the next pass's positions). Threads split the node loops into ranges (multiples
+// of 4 nodes, so the SIMD output passes treat every node alike), run the two halves concurrently,
+// then one thread adds the terms across the cut and the drives: three synchronisations per pass.
+// Per node the order of every sum is fixed, so the result does not depend on the thread count.
+template <class After>
+void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, const Real* const* xs,
+                        const Real* const* vs, Real* const* as, const Real* drive_target, ForceBuffers& b, Real* f,
+                        const After& after) {
+  const Index n = m.n_nodes;
+  Real* f4 = b.f4.data();
+  Real* x4 = b.x4.data();
+  const auto& parts = m.force_layout.parts;
+  auto range = [n](int t, int nt, Index* lo, Index* hi) {
+    const Index blocks = (n + 3) / 4;
+    *lo = std::min(n, 4 * (blocks * t / nt));
+    *hi = std::min(n, 4 * (blocks * (t + 1) / nt));
+  };
+  auto finish = [&](int p, Index lo, Index hi) {
+    if (hi <= lo) return;
+    if (as[p]) k.accel_out(m.node_inv_mass.data() + lo, m.node_damping.data() + lo, f4 + 4 * lo, vs[p] + 3 * lo,
+                           f + 3 * lo, as[p] + 3 * lo, hi - lo);
+    else k.copy_out(f4 + 4 * lo, f + 3 * lo, hi - lo, false);
+    after(p, 3 * lo, 3 * hi);
+  };
+  auto cut_and_drives = [&] {
+    run_layout(k, parts[2], m.spring_law, 3, x4, f4);
+    if (m.has_drives()) k.drives(m.drives, drive_target, x4, f4);
+  };
+#ifdef _OPENMP
+  if (b.threads > 1) {
+#pragma omp parallel num_threads(b.threads)
+    {
+      const int t = omp_get_thread_num(), nt = omp_get_num_threads();
+      Index lo, hi;
+      range(t, nt, &lo, &hi);
+      for (int p = 0; p < n_passes; ++p) {
+        start_nodes(m, xs[p], x4, f4, lo, hi);  // (reads only what this thread's `after` wrote)
+#pragma omp barrier
+        for (int h = t; h < 2; h += nt) run_layout(k, parts[h], m.spring_law, 3, x4, f4);
+#pragma omp barrier
+#pragma omp single
+        cut_and_drives();
+        finish(p, lo, hi);
+      }
+    }
+    clear_sinks(m, f4);
+    return;
+  }
+#endif
+  for (int p = 0; p < n_passes; ++p) {
+    start_nodes(m, xs[p], x4, f4, 0, n);
+    run_layout(k, parts[0], m.spring_law, 3, x4, f4);
+    run_layout(k, parts[1], m.spring_law, 3, x4, f4);
+    cut_and_drives();
+    finish(p, 0, n);
+  }
+  clear_sinks(m, f4);
+}
+
+void partitioned_forces(const FaceModel& m, const Kernels& k, const Real* x, const Real* v, const Real* drive_target,
+                        ForceBuffers& b, Real* f, Real* a) {
+  const Real* xs[1] = {x};
+  const Real* vs[1] = {v};
+  Real* as[1] = {a};
+  partitioned_passes(m, k, 1, xs, vs, as, drive_target, b, f, [](int, Index, Index) {});
 }
 
 }  // namespace
@@ -1020,21 +1166,21 @@ const char* force_isa_name(ForceIsa isa) {
 void add_spring_forces_fast(const FaceModel& model, const Real* x, Real* f, ForceBuffers& b) {
   if (!model.force_layout.matches(model)) return add_spring_forces(model, x, f);
   const Kernels& k = kernels();
-  fit(b, model.n_nodes);
+  fit(b, model);
   k.copy_in(x, b.x4.data(), model.n_nodes);
-  run_cells(k, model, 1, b.x4.data(), b.f4.data());
-  run_springs(k, model, b.x4.data(), b.f4.data());
+  run_all(k, model, 1, b.x4.data(), b.f4.data());
   k.copy_out(b.f4.data(), f, model.n_nodes, true);
+  clear_sinks(model, b.f4.data());
 }
 
 void add_volume_forces_fast(const FaceModel& model, const Real* x, Real* f, ForceBuffers& b) {
   if (!model.force_layout.matches(model)) return add_volume_forces(model, x, f);
   const Kernels& k = kernels();
-  fit(b, model.n_nodes);
+  fit(b, model);
   k.copy_in(x, b.x4.data(), model.n_nodes);
-  run_cells(k, model, 2, b.x4.data(), b.f4.data());
-  run_volumes(k, model, b.x4.data(), b.f4.data());
+  run_all(k, model, 2, b.x4.data(), b.f4.data());
   k.copy_out(b.f4.data(), f, model.n_nodes, true);
+  clear_sinks(model, b.f4.data());
 }
 
 Real element_volume(const VolumeElement& e, const Real* x) {
@@ -1068,9 +1214,11 @@ void add_drive_forces(const FaceModel& model, const Real* x, const Real* target,
 void static_forces(const FaceModel& model, const Real* x, const Real* drive_target, Real* f, ForceBuffers& buffers) {
   if (model.force_layout.matches(model)) {
     const Kernels& k = kernels();
-    fit(buffers, model.n_nodes);
+    fit(buffers, model);
+    if (!model.force_layout.parts.empty()) return partitioned_forces(model, k, x, nullptr, drive_target, buffers, f, nullptr);
     static_forces_f4(model, k, x, drive_target, buffers);
     k.copy_out(buffers.f4.data(), f, model.n_nodes, false);
+    clear_sinks(model, buffers.f4.data());
     return;
   }
   // hand-built model without a layout: the plain loops
@@ -1095,9 +1243,11 @@ void eval_acceleration(const FaceModel& model, const Real* x, const Real* v, con
   if (model.force_layout.matches(model)) {
     // static forces into f4, then f and a in one pass
     const Kernels& k = kernels();
-    fit(buffers, model.n_nodes);
+    fit(buffers, model);
+    if (!model.force_layout.parts.empty()) return partitioned_forces(model, k, x, v, drive_target, buffers, f, a);
     static_forces_f4(model, k, x, drive_target, buffers);
     k.accel_out(model.node_inv_mass.data(), model.node_damping.data(), buffers.f4.data(), v, f, a, model.n_nodes);
+    clear_sinks(model, buffers.f4.data());
     return;
   }
   static_forces(model, x, drive_target, f, buffers);
@@ -1111,6 +1261,35 @@ void eval_acceleration(const FaceModel& model, const Real* x, const Real* v, con
     a[3 * n + 2] = w * (f[3 * n + 2] - g * v[3 * n + 2]);
   }
 }
+
+namespace detail {
+
+bool rk2_midpoint_partitioned(const FaceModel& m, Real h, Real* x, Real* v, const Real* drive_target, Real* x1, Real* v1,
+                              Real* a0, Real* a1, Real* f, ForceBuffers& b) {
+  if (!m.force_layout.matches(m) || m.force_layout.parts.empty()) return false;
+  const Kernels& k = kernels();
+  fit(b, m);
+  const Real* xs[2] = {x, x1};
+  const Real* vs[2] = {v, v1};
+  Real* as[2] = {a0, a1};
+  const Real half = 0.5 * h;
+  partitioned_passes(m, k, 2, xs, vs, as, drive_target, b, f, [=](int pass, Index lo, Index hi) {
+    if (pass == 0) {
+      for (Index i = lo; i < hi; ++i) {
+        x1[i] = x[i] + half * v[i];
+        v1[i] = v[i] + half * a0[i];
+      }
+    } else {
+      for (Index i = lo; i < hi; ++i) {
+        x[i] += h * v1[i];
+        v[i] += h * a1[i];
+      }
+    }
+  });
+  return true;
+}
+
+}  // namespace detail
 
 Real potential_energy(const FaceModel& model, const Real* x, const Real* drive_target) {
   Real energy = 0;

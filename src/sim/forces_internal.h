@@ -1,4 +1,6 @@
 #pragma once
+#include "physface/sim/forces.h"
+
 // Test hooks for the force kernels (private to src/sim and the tests): which instruction-set path
 // the fast force functions use, and a way to run every path on one machine.
 
@@ -14,5 +16,11 @@ ForceIsa active_force_isa();
 /// against concurrent force evaluations: for tests and benchmarks.
 ForceIsa set_force_isa(ForceIsa isa);
 const char* force_isa_name(ForceIsa isa);
+
+/// One RK2 midpoint step of a model with a partitioned layout (ForceLayout::parts) on
+/// buffers.threads threads: both force evaluations and the fused updates in one parallel region
+/// (x1, v1, a0, a1, f: 3 x n_nodes scratch). False (nothing done) for other models.
+bool rk2_midpoint_partitioned(const FaceModel& model, Real h, Real* x, Real* v, const Real* drive_target, Real* x1,
+                              Real* v1, Real* a0, Real* a1, Real* f, ForceBuffers& buffers);
 
 }  // namespace physface::detail

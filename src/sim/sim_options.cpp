@@ -54,6 +54,7 @@ bool SimOptions::is_valid(std::string* why) const {
   else if (dt > 10) msg << "dt must be <= 10 (got " << dt << ")";
   else if (!(cg_tolerance > 0 && cg_tolerance < 1)) msg << "cg_tolerance must lie in (0, 1)";
   else if (cg_max_iterations < 1) msg << "cg_max_iterations must be >= 1";
+  else if (threads < 1 || threads > kMaxThreads) msg << "threads must lie in 1.." << kMaxThreads << " (got " << threads << ")";
   if (msg.str().empty()) return true;
   if (why) *why = msg.str();
   return false;

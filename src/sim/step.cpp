@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "physface/sim/forces.h"
+#include "sim/forces_internal.h"
 #include "sim/implicit_internal.h"
 #include "sim/volume_internal.h"
 
@@ -192,6 +193,7 @@ void implicit_euler_step(const FaceModel& model, const SimOptions& opt, SimState
 
 void step(const FaceModel& model, const SimOptions& opt, SimState& s, SimScratch& scr) {
   const Real h = opt.dt;
+  scr.springs.threads = opt.threads;
   auto X = flat(s.x), V = flat(s.v);
   switch (opt.integrator) {
     case Integrator::euler: {  // eq. 5 as printed: v first, then x with the new v
@@ -221,6 +223,10 @@ void step(const FaceModel& model, const SimOptions& opt, SimState& s, SimScratch
       Real* __restrict v1 = scr.v1.data();
       const Real* __restrict a0 = scr.a0.data();
       const Real* __restrict a1 = scr.a1.data();
+      // large models: both evaluations and the updates in one parallel region (any thread count)
+      if (detail::rk2_midpoint_partitioned(model, h, x, v, s.drive_target.data(), x1, v1, scr.a0.data(),
+                                           scr.a1.data(), scr.f.data(), scr.springs))
+        break;
       accel(model, s, s.x, s.v, scr, scr.a0);
       for (Index k = 0; k < n; ++k) {
         x1[k] = x[k] + 0.5 * h * v[k];

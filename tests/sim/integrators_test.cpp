@@ -181,6 +181,23 @@ TEST(ImplicitEuler, StaysBoundedWhereExplicitMethodsDiverge) {
   WatchdogReport r;
   EXPECT_TRUE(run_for(m, opt, WatchdogOptions{}, 20.0, s, scr, &r)) << r.what;
   EXPECT_TRUE(s.x.allFinite());
+  // RK2's limit measured by bisection (0.02 diverges, above), then implicit Euler at 10x that limit
+  Real lo = 1e-6, hi = 0.02;
+  opt.integrator = Integrator::rk2_midpoint;
+  for (int k = 0; k < 12; ++k) {
+    opt.dt = std::sqrt(lo * hi);
+    SimState e = make_rest_state(m);
+    SimScratch es = make_scratch(m);
+    (run_for(m, opt, WatchdogOptions{}, 2.0, e, es, &r) ? lo : hi) = opt.dt;
+  }
+  ASSERT_GT(lo, 1e-5);
+  opt.integrator = Integrator::implicit_euler;
+  opt.dt = 10 * lo;
+  SimState big = make_rest_state(m);
+  SimScratch bs = make_scratch(m);
+  EXPECT_TRUE(run_for(m, opt, WatchdogOptions{}, 20.0, big, bs, &r)) << r.what << " at dt " << opt.dt;
+  EXPECT_TRUE(big.x.allFinite() && big.v.allFinite());
+  EXPECT_LT((big.x - m.node_rest).colwise().norm().maxCoeff(), m.size());
 }
 
 }  // namespace

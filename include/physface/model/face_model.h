@@ -73,7 +73,7 @@ using AlignedVector = std::vector<T, AlignedAllocator<T>>;
 struct FaceModel;
 
 /// Spring and volume data in kernel order. Node references are offsets 4*node into AoS4 buffers
-/// (x, y, z, pad per node) of n_nodes + 1 entries; the extra "sink" node absorbs padding slots.
+/// (x, y, z, pad per node) of n_nodes + n_sinks() entries; the extra "sink" nodes absorb padding slots.
 /// Every array is padded to a multiple of kBlock with inert slots (zero stiffness, sink
 /// node), so the SIMD loops have no remainder.
 struct ForceLayout {
@@ -105,6 +105,17 @@ struct ForceLayout {
   AlignedVector<std::uint32_t> tet_o, prism_o;
   AlignedVector<Real> tet_scale, tet_rest6;      // -k / (36 |V0|), 6 V0 (forces from 6V and grad 6V)
   AlignedVector<Real> prism_scale, prism_rest6;
+
+  // parallel force evaluation, for models with at least kParallelMinSprings springs: the nodes
+  // are cut in two halves at the median x of the rest lattice; parts[0] and parts[1] hold the
+  // springs and elements with every node in one half (run concurrently, sink nodes n_nodes + 1
+  // and n_nodes + 2), parts[2] those across the cut (run after both, sink n_nodes), and the lists
+  // above are empty. Each node sums its terms in the same order on any number of threads, so
+  // results are bit-identical on 1 and 2 threads (and run to run).
+  static constexpr Index kParallelMinSprings = 30000;
+  std::vector<ForceLayout> parts;
+  /// Sink nodes after the n_nodes real ones in the AoS4 buffers (1, or 3 with parts).
+  Index n_sinks() const { return parts.empty() ? 1 : 3; }
 
   /// True if the layout describes `model` (same node, spring and volume counts).
   bool matches(const FaceModel& model) const;

@@ -16,8 +16,11 @@ inline Real biphasic_tension(Real e, Real alpha, Real beta, Real knee, SpringLaw
 /// Positions and forces are held as AoS4 (x, y, z, 0 per node, 32-byte aligned) plus one sink node,
 /// the layout the SIMD kernels in forces.cpp gather from and scatter into (see ForceLayout).
 struct ForceBuffers {
-  AlignedVector<Real> x4;  // 4 * (n_nodes + 1) positions copied from x
-  AlignedVector<Real> f4;  // 4 * (n_nodes + 1) force accumulator; all zero between calls
+  AlignedVector<Real> x4;  // 4 * (n_nodes + n_sinks) positions copied from x
+  AlignedVector<Real> f4;  // 4 * (n_nodes + n_sinks) force accumulator; all zero between calls
+  // OpenMP threads for models with a partitioned layout (ForceLayout::parts; smaller models always
+  // run on one); step() sets it from SimOptions::threads. The result does not depend on it.
+  int threads = 1;
 };
 ForceBuffers make_force_buffers(const FaceModel& model);
 

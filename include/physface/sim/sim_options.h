@@ -37,6 +37,11 @@ struct SimOptions {
   LinearSolver linear_solver = LinearSolver::cg;  // implicit Euler only
   Real cg_tolerance = 1e-8;
   int cg_max_iterations = 200;
+  // threads for the force evaluation and the RK2 updates of models with at least
+  // ForceLayout::kParallelMinSprings springs (smaller ones run on one); results are bit-identical
+  // for any count. 1..kMaxThreads.
+  int threads = 1;
+  static constexpr int kMaxThreads = 64;
 
   bool is_valid(std::string* why) const;
 };

@@ -1,4 +1,4 @@
-#include "app/bench_reference.h"
+#include "plain_reference.h"
 
 #include <cmath>
 
@@ -18,6 +18,19 @@ ReferenceRk2::ReferenceRk2(const FaceModel& m) {
   for (Index k = 0; k < m.n_springs; ++k)
     springs_.push_back({m.spring_i[k], m.spring_j[k], m.spring_rest[k], m.spring_alpha[k], m.spring_beta[k], m.spring_knee[k]});
   mid_ = nodes_;
+}
+
+ReferenceRk2::ReferenceRk2(const FaceModel& m, const Matrix3X& x0) : ReferenceRk2(m) {
+  for (Index n = 0; n < m.n_nodes; ++n)
+    for (int k = 0; k < 3; ++k) nodes_[n].x[k] = x0(k, n);
+  mid_ = nodes_;
+}
+
+Matrix3X ReferenceRk2::positions() const {
+  Matrix3X x(3, static_cast<Index>(nodes_.size()));
+  for (std::size_t n = 0; n < nodes_.size(); ++n)
+    for (int k = 0; k < 3; ++k) x(k, static_cast<Index>(n)) = nodes_[n].x[k];
+  return x;
 }
 
 void ReferenceRk2::forces(const std::vector<Node>& nodes) {

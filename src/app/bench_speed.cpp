@@ -1,0 +1,241 @@
+// Scaling and peers suites. Every figure is a rate measured in this run: a solver is stepped for
+// at least `min_seconds` of wall time, three times, and the best rate is kept (the machine is
+// shared; other load only ever slows a run down). Ratios compare rates from the same run.
+#include "app/bench_speed.h"
+
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <iomanip>
+#include <iostream>
+#include <sstream>
+
+#include "bullet_baseline.h"
+#include "physface/app/session.h"
+#include "plain_reference.h"
+#include "precision.h"
+
+namespace physface {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// best steps/s of `repeats` runs of at least min_seconds each (after one warm-up step)
+double rate(const std::function<void()>& one_step, double min_seconds, int repeats = 3) {
+  one_step();
+  double best = 0;
+  for (int r = 0; r < repeats; ++r) {
+    std::int64_t steps = 0;
+    const auto t0 = Clock::now();
+    double secs = 0;
+    do {
+      one_step();
+      ++steps;
+      secs = std::chrono::duration<double>(Clock::now() - t0).count();
+    } while (secs < min_seconds);
+    best = std::max(best, static_cast<double>(steps) / secs);
+  }
+  return best;
+}
+
+// ns per spring evaluation: wall time / (force evaluations x springs)
+double ns_per_spring(double steps_per_s, Index springs, int evals_per_step = 2) {
+  return 1e9 / (steps_per_s * evals_per_step * static_cast<double>(springs));
+}
+
+// a non-trivial state: every mobile node displaced by up to `amount`, deterministically
+Matrix3X displaced(const FaceModel& m, Real amount) {
+  Matrix3X x = m.node_rest;
+  for (Index n : m.mobile_nodes) x.col(n) += amount * Vec3(std::sin(1.0 + n), std::cos(1.3 * n), std::sin(0.7 * n));
+  return x;
+}
+
+std::string fmt(double v, int precision = 3) {
+  std::ostringstream o;
+  o << std::setprecision(precision) << v;
+  return o.str();
+}
+std::string fixed(double v, int decimals) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(decimals) << v;
+  return o.str();
+}
+
+// physface RK2 from x0 at `threads` threads: steps/s, and the state after `check_steps` steps
+struct PhysfaceRun {
+  double steps_per_s = 0;
+  SimState after;
+};
+PhysfaceRun run_physface(const FaceModel& m, SimOptions opt, const Matrix3X& x0, int threads, double min_seconds,
+                         int check_steps) {
+  opt.integrator = Integrator::rk2_midpoint;
+  opt.threads = threads;
+  PhysfaceRun out;
+  {
+    SimState s = make_rest_state(m);
+    s.x = x0;
+    SimScratch scr = make_scratch(m);
+    for (int k = 0; k < check_steps; ++k) step(m, opt, s, scr);
+    out.after = s;
+  }
+  SimState s = make_rest_state(m);
+  s.x = x0;
+  SimScratch scr = make_scratch(m);
+  out.steps_per_s = rate([&] { step(m, opt, s, scr); }, min_seconds);
+  return out;
+}
+
+bool bit_identical(const SimState& a, const SimState& b) {
+  return a.x.size() == b.x.size() && std::memcmp(a.x.data(), b.x.data(), sizeof(Real) * a.x.size()) == 0 &&
+         std::memcmp(a.v.data(), b.v.data(), sizeof(Real) * a.v.size()) == 0;
+}
+
+}  // namespace
+
+std::string run_scaling(const SpeedOptions& opt) {
+  std::ofstream csv(fs::path(opt.out_dir) / "scaling.csv");
+  csv << "refine,nodes,springs,volume_elements,drives,threads,rk2_steps_per_s,ns_per_spring,speedup,bit_identical\n";
+  std::ostringstream md;
+  md << "## Scaling (default face refined by midpoint subdivision; RK2 midpoint, dt = 0.02, volume terms and "
+        "muscle drives on)\n\n"
+     << "| refine | nodes | springs | volume elements | threads | RK2 steps/s | ns per spring evaluation | "
+        "speed-up | 1 vs 2 threads |\n|---:|---:|---:|---:|---:|---:|---:|---:|---|\n";
+  const double min_seconds = opt.quick ? 0.1 : 1.0;
+  const int check_steps = opt.quick ? 3 : 10;
+  double ns_min = 1e30, ns_max = 0;
+  for (int r = 0; r <= opt.max_refine; ++r) {
+    World w;
+    if (Status s = load_world("face", {"scene.refine=" + std::to_string(r)}, &w); !s) throw UsageError{s.message};
+    const FaceModel& m = w.model;
+    const Matrix3X x0 = displaced(m, 0.01);
+    const PhysfaceRun one = run_physface(m, w.scene.sim, x0, 1, min_seconds, check_steps);
+    const PhysfaceRun two = run_physface(m, w.scene.sim, x0, 2, min_seconds, check_steps);
+    const bool same = bit_identical(one.after, two.after);
+    const bool parallel = !m.force_layout.parts.empty();
+    for (const PhysfaceRun* run : {&one, &two}) {
+      const int threads = run == &one ? 1 : 2;
+      const double ns = ns_per_spring(run->steps_per_s, m.n_springs);
+      if (threads == 1) ns_min = std::min(ns_min, ns), ns_max = std::max(ns_max, ns);
+      const double speedup = run->steps_per_s / one.steps_per_s;
+      csv << r << "," << m.n_nodes << "," << m.n_springs << "," << m.volumes.size() << "," << m.drives.size() << ","
+          << threads << "," << run->steps_per_s << "," << ns << "," << speedup << "," << (same ? 1 : 0) << "\n";
+      md << "| " << r << " | " << m.n_nodes << " | " << m.n_springs << " | " << m.volumes.size() << " | " << threads
+         << (threads == 2 && !parallel ? " (below threshold: 1 used)" : "") << " | " << fixed(run->steps_per_s, 0) << " | "
+         << fixed(ns, 2) << " | " << fixed(speedup, 2) << "x | " << (threads == 1 ? "" : same ? "bit-identical" : "DIFFERENT")
+         << " |\n";
+    }
+    std::cout << "scaling: refine " << r << ", " << m.n_springs << " springs: " << fixed(one.steps_per_s, 0) << " / "
+              << fixed(two.steps_per_s, 0) << " RK2 steps/s on 1 / 2 threads\n"
+              << std::flush;
+  }
+  md << "\nns per spring evaluation on one thread, largest / smallest over the sizes: " << fixed(ns_max / ns_min, 2)
+     << " (1.00 = perfectly linear cost). Models with at least " << ForceLayout::kParallelMinSprings
+     << " springs use the two-part parallel layout (on one thread too).\n\n";
+  std::ofstream(fs::path(opt.out_dir) / "scaling.md") << md.str();
+  return md.str();
+}
+
+std::string run_peers(const SpeedOptions& opt) {
+  std::ofstream csv(fs::path(opt.out_dir) / "peers.csv");
+  csv << "lattice,nodes,springs,method,steps_per_s,ns_per_spring,physface_1t_over_this\n";
+  std::ofstream pcsv(fs::path(opt.out_dir) / "precision.csv");
+  pcsv << "lattice,springs,precision,steps_per_s,max_deviation_from_double_rel,steps\n";
+  std::ostringstream md, pmd;
+  md << "## Peers (box lattice of hexahedra with face cross-struts, bottom layer fixed, no gravity, every mobile "
+        "node displaced by 0.01 at t = 0; dt = 0.02)\n\n"
+     << "Bullet: " << bullet_description() << ".\n\n"
+     << "| lattice | nodes | springs | method | steps/s | ns per spring evaluation | physface (1 thread) vs this |\n"
+     << "|---|---:|---:|---|---:|---:|---:|\n";
+  pmd << "## float vs double (the same templated SoA RK2 solver, springs and damping, compiled for each)\n\n"
+      << "| lattice | springs | precision | steps/s | float / double speed | max deviation from double after N steps "
+         "(relative to size) |\n|---|---:|---:|---:|---:|---|\n";
+  struct Size { const char* name; int nx, ny, nz; };
+  const Size sizes[] = {{"12x8x9", 12, 8, 9}, {"30x16x25", 30, 16, 25}};
+  const double min_seconds = opt.quick ? 0.1 : 1.0;
+  for (const Size& z : sizes) {
+    World w;
+    const std::vector<std::string> o = {"box.nx=" + std::to_string(z.nx), "box.ny=" + std::to_string(z.ny),
+                                        "box.nz=" + std::to_string(z.nz), "box.fixed=bottom", "box.cross_struts=true",
+                                        "lattice.gravity=[0.0, 0.0, 0.0]"};
+    if (Status s = load_world("lattice", o, &w); !s) throw UsageError{s.message};
+    const FaceModel& m = w.model;
+    const double dt = w.scene.sim.dt;
+    const Matrix3X x0 = displaced(m, 0.01 * w.scene.box.spacing);
+    struct Row { std::string method; double rate; };
+    std::vector<Row> rows;
+    const int check = 50;
+    const PhysfaceRun one = run_physface(m, w.scene.sim, x0, 1, min_seconds, check);
+    rows.push_back({"physface rk2, 1 thread", one.steps_per_s});
+    const PhysfaceRun two = run_physface(m, w.scene.sim, x0, 2, min_seconds, check);
+    rows.push_back({std::string("physface rk2, 2 threads") + (m.force_layout.parts.empty() ? " (below threshold: 1 used)" : "") +
+                        (bit_identical(one.after, two.after) ? "" : " DIFFERENT RESULT"),
+                    two.steps_per_s});
+    // the plain reference computes the same physics: check it, then time it
+    double ref_dev = 0;
+    {
+      ReferenceRk2 ref(m, x0);
+      for (int k = 0; k < check; ++k) ref.step(dt);
+      ref_dev = (ref.positions() - one.after.x).cwiseAbs().maxCoeff() / m.size();
+    }
+    {
+      ReferenceRk2 ref(m, x0);
+      rows.push_back({"plain reference rk2 (AoS, scalar, double)", rate([&] { ref.step(dt); }, min_seconds)});
+      if (!std::isfinite(ref.checksum())) rows.back().method += " (non-finite state!)";
+    }
+    if (bullet_available()) {
+      BulletSoftBodyBaseline bullet(m, x0);
+      rows.push_back({"Bullet btSoftBody, 1 solver iteration", rate([&] { bullet.step(dt); }, min_seconds)});
+      if (!std::isfinite(bullet.checksum())) rows.back().method += " (non-finite state!)";
+    } else {
+      std::cout << "peers: " << bullet_description() << "\n";
+    }
+    for (const Row& r : rows) {
+      const double ns = ns_per_spring(r.rate, m.n_springs);
+      csv << z.name << "," << m.n_nodes << "," << m.n_springs << ",\"" << r.method << "\"," << r.rate << "," << ns << ","
+          << one.steps_per_s / r.rate << "\n";
+      md << "| " << z.name << " | " << m.n_nodes << " | " << m.n_springs << " | " << r.method << " | " << fixed(r.rate, 0)
+         << " | " << fixed(ns, 2) << " | " << fixed(one.steps_per_s / r.rate, 2) << "x |\n";
+    }
+    md << "| " << z.name << " | | | (physface vs plain reference after " << check << " steps: max deviation "
+       << fmt(ref_dev, 2) << " of the size) | | | |\n";
+    std::cout << "peers: " << z.name << " (" << m.n_springs << " springs): physface " << fixed(one.steps_per_s, 0)
+              << " steps/s\n"
+              << std::flush;
+    // float vs double on the same lattice
+    const int n_check = 500;
+    Matrix3X x_double;
+    double rate_double = 0;
+    for (bool single : {false, true}) {
+      auto solver = make_precision_rk2(m, x0, single);
+      for (int k = 0; k < n_check; ++k) solver->step(dt);
+      const Matrix3X x = solver->positions();
+      if (!single) x_double = x;
+      const double dev = (x - x_double).cwiseAbs().maxCoeff() / m.size();
+      auto timed = make_precision_rk2(m, x0, single);
+      const double r = rate([&] { timed->step(dt); }, min_seconds);
+      if (!single) rate_double = r;
+      pcsv << z.name << "," << m.n_springs << "," << timed->precision() << "," << r << "," << dev << "," << n_check << "\n";
+      pmd << "| " << z.name << " | " << m.n_springs << " | " << timed->precision() << " | " << fixed(r, 0) << " | "
+          << fixed(r / rate_double, 2) << "x | " << (single ? fmt(dev, 2) + " (N = " + std::to_string(n_check) + ")" : "0 (reference)")
+          << " |\n";
+    }
+  }
+  {
+    World face;
+    if (Status s = load_world("face", {}, &face); !s) throw UsageError{s.message};
+    pmd << "\nRounding the default face's rest lattice to float gives a spurious strain of up to "
+        << fmt(float_rest_strain_noise(face.model), 2)
+        << " (|(|r| - l)| / l at rest); double keeps it near 1e-16, which the force tests rely on (1e-12).\n\n";
+  }
+  md << "\n";
+  std::ofstream(fs::path(opt.out_dir) / "peers.md") << md.str() << pmd.str();
+  return md.str() + pmd.str();
+}
+
+}  // namespace physface

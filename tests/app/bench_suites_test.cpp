@@ -1,0 +1,97 @@
+// `physface bench --suite ... --quick` as CI runs it: it finishes and writes its files. Never a speed
+// threshold (the figures belong in docs/benchmarks.md, measured by the bench itself).
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct CliRun {
+  int code = -1;
+  std::string output;  // stdout + stderr
+};
+
+CliRun run(const std::string& args) {
+  const std::string cmd = std::string(PHYSFACE_BINARY) + " " + args + " 2>&1";
+  CliRun r;
+  FILE* p = popen(cmd.c_str(), "r");
+  std::array<char, 4096> buf{};
+  while (fgets(buf.data(), buf.size(), p)) r.output += buf.data();
+  const int status = pclose(p);
+  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+std::string fresh_dir(const std::string& name) {
+  const fs::path dir = fs::temp_directory_path() / "physface_bench_suites_test" / name;
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
+}
+
+std::string read(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ss.str();
+}
+
+int csv_rows(const std::string& path) {
+  int n = 0;
+  for (char c : read(path)) n += c == '\n';
+  return n - 1;  // minus the header
+}
+
+TEST(BenchSuites, ScalingQuickWritesItsTableForEverySizeAndBothThreadCounts) {
+  const std::string dir = fresh_dir("scaling");
+  const CliRun r = run("bench --suite scaling --quick -o " + dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_TRUE(fs::exists(dir + "/scaling.csv"));
+  ASSERT_TRUE(fs::exists(dir + "/scaling.md"));
+  EXPECT_EQ(csv_rows(dir + "/scaling.csv"), 3 * 2);  // refine 0..2, 1 and 2 threads
+  const std::string md = read(dir + "/scaling.md");
+  EXPECT_NE(md.find("ns per spring evaluation"), std::string::npos);
+  EXPECT_NE(md.find("bit-identical"), std::string::npos) << md;
+  EXPECT_EQ(md.find("DIFFERENT"), std::string::npos) << md;
+}
+
+TEST(BenchSuites, PeersQuickWritesTheBaselinesAndFloatVsDouble) {
+  const std::string dir = fresh_dir("peers");
+  const CliRun r = run("bench --suite peers --quick -o " + dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"peers.csv", "peers.md", "precision.csv"}) EXPECT_TRUE(fs::exists(dir + "/" + f)) << f;
+  const std::string md = read(dir + "/peers.md");
+  EXPECT_NE(md.find("plain reference rk2"), std::string::npos) << md;
+  EXPECT_NE(md.find("Bullet"), std::string::npos) << md;  // a row, or the reason it is skipped
+  EXPECT_NE(md.find("float"), std::string::npos) << md;
+  EXPECT_EQ(md.find("non-finite"), std::string::npos) << md;
+  EXPECT_EQ(csv_rows(dir + "/precision.csv"), 2 * 2);  // two lattices, float and double
+}
+
+TEST(BenchSuites, ExtremeQuickTabulatesEveryCaseWithoutNaN) {
+  const std::string dir = fresh_dir("extreme");
+  const CliRun r = run("bench --suite extreme --quick -o " + dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_TRUE(fs::exists(dir + "/extreme.md"));
+  EXPECT_EQ(csv_rows(dir + "/extreme.csv"), 5 * 2);  // five cases, RK2 and implicit Euler
+  const std::string md = read(dir + "/extreme.md");
+  EXPECT_EQ(md.find("NaN!"), std::string::npos) << md;
+  EXPECT_NE(md.find("watchdog stop"), std::string::npos) << md;
+}
+
+TEST(BenchSuites, UnknownSuiteIsAUsageErrorOnOneLine) {
+  const CliRun r = run("bench --suite fastest -o " + fresh_dir("bad"));
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("--suite 'fastest'"), std::string::npos) << r.output;
+  EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
+  EXPECT_EQ(run("bench --suite scaling").code, 2);  // needs -o
+}
+
+}  // namespace

@@ -1,0 +1,164 @@
+// Parallel force evaluation: the two-part layout of large models gives the same forces as the plain
+// loops, and 1 and 2 threads give bit-identical states, run after run.
+#include <gtest/gtest.h>
+
+#include <malloc.h>
+
+#include <atomic>
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <new>
+
+#include "physface/app/session.h"
+#include "physface/sim/forces.h"
+#include "physface/sim/step.h"
+
+// operator new counts its calls (this replacement serves the whole test binary)
+namespace {
+std::atomic<long> g_news{0};
+}  // namespace
+void* operator new(std::size_t n) {
+  g_news.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(n ? n : 1)) return p;
+  throw std::bad_alloc();
+}
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+
+namespace physface {
+namespace {
+
+// the default face refined once: above the parallel threshold, with cells, volume terms and drives
+const World& refined_face() {
+  static World* w = [] {
+    auto* world = new World;
+    const Status s = load_world("face", {"scene.refine=1"}, world);
+    EXPECT_TRUE(s.ok) << s.message;
+    return world;
+  }();
+  return *w;
+}
+
+// a box lattice (springs only, fans and plain lists) above the threshold
+FaceModel big_lattice() {
+  BoxLatticeSpec spec;
+  spec.nx = 24; spec.ny = 10; spec.nz = 24;
+  spec.fixed = "bottom";
+  spec.springs = {2.0, 20.0, 0.05, 0.0};
+  FaceModel m;
+  EXPECT_TRUE(build_box_lattice(spec, m).ok);
+  return m;
+}
+
+SimState start(const FaceModel& m, const MuscleRig* rig) {
+  SimState s = make_rest_state(m);
+  for (Index n : m.mobile_nodes) s.x.col(n) += 0.02 * Vec3(std::sin(1.0 + n), std::cos(1.3 * n), std::sin(0.7 * n));
+  if (rig) {
+    Controls c;
+    c.contraction.assign(rig->n_muscles(), 0.7);
+    c.jaw_deg = 5;
+    apply_controls(m, *rig, c, s);
+  }
+  return s;
+}
+
+SimState run(const FaceModel& m, const MuscleRig* rig, int threads, int steps) {
+  SimOptions opt;
+  opt.threads = threads;
+  SimState s = start(m, rig);
+  SimScratch scr = make_scratch(m);
+  for (int k = 0; k < steps; ++k) step(m, opt, s, scr);
+  return s;
+}
+
+bool identical(const SimState& a, const SimState& b) {
+  return std::memcmp(a.x.data(), b.x.data(), sizeof(Real) * a.x.size()) == 0 &&
+         std::memcmp(a.v.data(), b.v.data(), sizeof(Real) * a.v.size()) == 0;
+}
+
+TEST(Threads, LargeModelsGetTheTwoPartLayoutSmallOnesDoNot) {
+  const World& w = refined_face();
+  ASSERT_GE(w.model.n_springs, ForceLayout::kParallelMinSprings);
+  ASSERT_EQ(w.model.force_layout.parts.size(), 3u);
+  // most terms lie inside a half: the cut is small
+  const auto& p = w.model.force_layout.parts;
+  EXPECT_LT(9 * p[2].cell_slots + p[2].fan_slots + p[2].spring_slots, w.model.n_springs / 20);
+  EXPECT_LT(2 * p[2].cell_slots + p[2].tet_slots + p[2].prism_slots, static_cast<Index>(w.model.volumes.size()) / 10);
+  EXPECT_GT(p[0].cell_slots, 0);
+  EXPECT_GT(p[1].cell_slots, 0);
+  World small;
+  ASSERT_TRUE(load_world("face", {}, &small).ok);
+  EXPECT_TRUE(small.model.force_layout.parts.empty());
+}
+
+TEST(Threads, PartitionedForcesMatchThePlainLoops) {
+  const World& w = refined_face();
+  const FaceModel& m = w.model;
+  const SimState s = start(m, &w.rig);
+  Matrix3X plain = Matrix3X::Zero(3, m.n_nodes), fast(3, m.n_nodes);
+  add_spring_forces(m, s.x.data(), plain.data());
+  add_volume_forces(m, s.x.data(), plain.data());
+  add_drive_forces(m, s.x.data(), s.drive_target.data(), plain.data());
+  for (int threads : {1, 2}) {
+    ForceBuffers b = make_force_buffers(m);
+    b.threads = threads;
+    static_forces(m, s.x.data(), s.drive_target.data(), fast.data(), b);
+    EXPECT_LT((plain - fast).cwiseAbs().maxCoeff(), 1e-11 * (1 + plain.cwiseAbs().maxCoeff())) << threads;
+    // the buffers are left clean (all zero, sinks included) for the next call
+    for (Real f : b.f4) ASSERT_EQ(f, 0.0);
+  }
+}
+
+TEST(Threads, OneAndTwoThreadsGiveBitIdenticalStatesOnTheRefinedFace) {
+  const World& w = refined_face();
+  const SimState one = run(w.model, &w.rig, 1, 30);
+  const SimState two = run(w.model, &w.rig, 2, 30);
+  const SimState again = run(w.model, &w.rig, 2, 30);
+  ASSERT_TRUE(one.x.allFinite());
+  EXPECT_GT((one.x - start(w.model, &w.rig).x).norm(), 0);  // it moved
+  EXPECT_TRUE(identical(one, two));
+  EXPECT_TRUE(identical(two, again));
+}
+
+TEST(Threads, OneAndTwoThreadsGiveBitIdenticalStatesOnABigLattice) {
+  const FaceModel m = big_lattice();
+  ASSERT_GE(m.n_springs, ForceLayout::kParallelMinSprings);
+  ASSERT_FALSE(m.force_layout.parts.empty());
+  const SimState one = run(m, nullptr, 1, 40);
+  const SimState two = run(m, nullptr, 2, 40);
+  EXPECT_TRUE(identical(one, two));
+  EXPECT_TRUE(identical(two, run(m, nullptr, 2, 40)));
+}
+
+TEST(Threads, ParallelStepsDoNotAllocate) {
+  const World& w = refined_face();
+  SimOptions opt;
+  opt.threads = 2;
+  SimState s = start(w.model, &w.rig);
+  SimScratch scr = make_scratch(w.model);
+  for (int k = 0; k < 3; ++k) step(w.model, opt, s, scr);  // the thread team starts
+  const long news = g_news.load();
+  const std::size_t heap = mallinfo2().uordblks;
+  for (int k = 0; k < 20; ++k) step(w.model, opt, s, scr);
+  EXPECT_EQ(g_news.load(), news);
+  EXPECT_EQ(mallinfo2().uordblks, heap);
+}
+
+TEST(Threads, ThreadCountOutsideItsRangeIsRejected) {
+  World w;
+  const Status zero = load_world("patch", {"sim.threads=0"}, &w);
+  EXPECT_FALSE(zero.ok);
+  EXPECT_NE(zero.message.find("threads"), std::string::npos) << zero.message;
+  EXPECT_FALSE(load_world("patch", {"sim.threads=65"}, &w).ok);
+  EXPECT_TRUE(load_world("patch", {"sim.threads=2"}, &w).ok);
+  EXPECT_EQ(w.scene.sim.threads, 2);
+  SimOptions o;
+  o.threads = 0;
+  std::string why;
+  EXPECT_FALSE(o.is_valid(&why));
+  EXPECT_NE(why.find("threads"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace physface
