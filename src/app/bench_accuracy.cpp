@@ -116,7 +116,7 @@ std::string run_work_precision(const AccuracyOptions& opt) {
       EquilibriumOptions tight = w.scene.equilibrium;
       tight.tol_force = 1e-9;
       tight.tol_speed = 1e-8;
-      tight.max_time = 1e4;
+      tight.max_time = opt.quick ? 200 : 1e4;
       run_to_equilibrium(w.model, w.scene.sim, tight, w.scene.watchdog, eq_ref, scr);
     }
     md << "### " << scene << " (T = " << T << ", errors relative to the model size " << fmt(size) << ")\n\n"
@@ -147,7 +147,12 @@ std::string run_work_precision(const AccuracyOptions& opt) {
         SimState e = start_state(w, c);
         SimScratch scr = make_scratch(w.model);
         const auto t0 = Clock::now();
-        const EquilibriumSummary sum = run_to_equilibrium(w.model, so, w.scene.equilibrium, w.scene.watchdog, e, scr);
+        EquilibriumSummary sum;
+        // --quick (a smoke test): implicit Euler's equilibrium (a CG or LDLT solve per step, 50-100x
+        // dearer) is skipped
+        const bool skip_eq = opt.quick && integ == Integrator::implicit_euler;
+        if (skip_eq) sum.termination = Termination::max_time;
+        else sum = run_to_equilibrium(w.model, so, w.scene.equilibrium, w.scene.watchdog, e, scr);
         const double wall_eq = seconds_since(t0);
         const double eq_err = sum.usable() ? (e.x - eq_ref.x).colwise().norm().maxCoeff() / size : NAN;
         csv << scene << "," << integrator_name(integ) << "," << dt << "," << traj_max << "," << traj_rms << "," << wall_T << ","
@@ -159,7 +164,8 @@ std::string run_work_precision(const AccuracyOptions& opt) {
           order = fmt(p, 2) + " / " + std::to_string(theory);
         }
         md << "| " << integrator_name(integ) << " | " << fmt(dt) << " | " << (ok ? fmt(traj_max) : "diverged") << " | "
-           << fmt(wall_T) << " | " << (sum.usable() ? fmt(eq_err) : "-") << " | " << fmt(wall_eq) << " | " << order << " |\n";
+           << fmt(wall_T) << " | " << (sum.usable() ? fmt(eq_err) : skip_eq ? "skipped (--quick)" : "-") << " | "
+           << (skip_eq ? "-" : fmt(wall_eq)) << " | " << order << " |\n";
       }
     }
     md << "\n";
@@ -216,7 +222,7 @@ std::string run_stability_map(const AccuracyOptions& opt) {
         if (Status s = load_world("patch", o, &w); !s) throw UsageError{s.message};
         Controls c;
         resolve_controls(w.rig, w.facs, scenario(w), &c);
-        const Real dt = largest_stable_dt(w, c, integ, opt.quick ? 1.0 : 4.0, 1e-5, 0.5, opt.quick ? 6 : 10);
+        const Real dt = largest_stable_dt(w, c, integ, opt.quick ? 0.5 : 4.0, opt.quick ? 2e-4 : 1e-5, 0.5, opt.quick ? 5 : 10);
         csv << integrator_name(integ) << "," << r << "," << vol << "," << dt << "\n";
         md << " " << (dt >= 0.5 ? ">= 0.5" : fmt(dt)) << " |";
       }

@@ -5,7 +5,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdlib>
 #include <cstring>
+#include <thread>
 #include <filesystem>
 #include <fstream>
 #include <functional>
@@ -91,6 +93,18 @@ PhysfaceRun run_physface(const FaceModel& m, SimOptions opt, const Matrix3X& x0,
   return out;
 }
 
+// the machine's load and the OpenMP wait policy, stated beside every table (the machine is shared)
+std::string conditions() {
+  double load[3] = {0, 0, 0};
+  getloadavg(load, 3);
+  const char* policy = std::getenv("OMP_WAIT_POLICY");
+  std::ostringstream o;
+  o << "Load average at the start: " << fixed(load[0], 2) << ", " << fixed(load[1], 2) << ", " << fixed(load[2], 2)
+    << " on " << std::thread::hardware_concurrency() << " hardware threads; OMP_WAIT_POLICY "
+    << (policy ? policy : "unset (libgomp default: spin, then sleep)") << "; best of 3 runs per figure.";
+  return o.str();
+}
+
 bool bit_identical(const SimState& a, const SimState& b) {
   return a.x.size() == b.x.size() && std::memcmp(a.x.data(), b.x.data(), sizeof(Real) * a.x.size()) == 0 &&
          std::memcmp(a.v.data(), b.v.data(), sizeof(Real) * a.v.size()) == 0;
@@ -104,6 +118,7 @@ std::string run_scaling(const SpeedOptions& opt) {
   std::ostringstream md;
   md << "## Scaling (default face refined by midpoint subdivision; RK2 midpoint, dt = 0.02, volume terms and "
         "muscle drives on)\n\n"
+     << conditions() << "\n\n"
      << "| refine | nodes | springs | volume elements | threads | RK2 steps/s | ns per spring evaluation | "
         "speed-up | 1 vs 2 threads |\n|---:|---:|---:|---:|---:|---:|---:|---:|---|\n";
   const double min_seconds = opt.quick ? 0.1 : 1.0;
@@ -149,7 +164,7 @@ std::string run_peers(const SpeedOptions& opt) {
   std::ostringstream md, pmd;
   md << "## Peers (box lattice of hexahedra with face cross-struts, bottom layer fixed, no gravity, every mobile "
         "node displaced by 0.01 at t = 0; dt = 0.02)\n\n"
-     << "Bullet: " << bullet_description() << ".\n\n"
+     << "Bullet: " << bullet_description() << ". " << conditions() << "\n\n"
      << "| lattice | nodes | springs | method | steps/s | ns per spring evaluation | physface (1 thread) vs this |\n"
      << "|---|---:|---:|---|---:|---:|---:|\n";
   pmd << "## float vs double (the same templated SoA RK2 solver, springs and damping, compiled for each)\n\n"
