@@ -499,7 +499,7 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
       // linearised about x_: minimise |A (x - x_) + r|^2 -> A x ~ A x_ - r
       b += A * x_;
       // ridge and L1 act on the normalised values u = c / range, relative to the mean curvature in u
-      const Eigen::VectorXd diag = (A.transpose() * A).diagonal();
+      const Eigen::VectorXd diag = A.colwise().squaredNorm().transpose();
       Real mean_u = 0;
       for (Index p = 0; p < P; ++p) mean_u += diag[p] * (upper[p] - lower[p]) * (upper[p] - lower[p]);
       mean_u /= static_cast<Real>(P);
@@ -507,7 +507,11 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
       for (Index p = 0; p < P; ++p) {
         const Real range = upper[p] - lower[p];
         lambda[p] = options_.ridge * mean_u / (range * range);
-        if (!response_.params[static_cast<std::size_t>(p)].is_jaw) mu[p] = sparsity * range * diag[p];
+        // L1 weight: the fraction `sparsity` of the range, plus a noise threshold (the lasso's
+        // universal threshold): residual noise of rms px moves the gradient at 0 by about
+        // rms * |column|, so a muscle whose evidence is below noise_threshold times that stays at 0
+        if (!response_.params[static_cast<std::size_t>(p)].is_jaw && sparsity > 0)
+          mu[p] = sparsity * range * diag[p] + options_.noise_threshold * rms * std::sqrt(diag[p]);
       }
       Eigen::VectorXd x = x_;
       out.iterations += bounded_least_squares(A, b, lambda, lo, hi, &x, &mu);

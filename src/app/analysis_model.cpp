@@ -242,7 +242,7 @@ Status render_synthetic_frame(AnalysisRenderer& r, const AnalysisView& v, const 
     const Eigen::Vector2d off = c2 + 2 * Eigen::Vector2d(pose.tx, pose.ty) - R * c2;
     cv::Mat M = (cv::Mat_<double>(2, 3) << R(0, 0), R(0, 1), off.x(), R(1, 0), R(1, 1), off.y());
     const Vec3 bg = default_render_options().background * 255.0;
-    cv::warpAffine(rgb, moved, M, rgb.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(bg.x(), bg.y(), bg.z()));
+    cv::warpAffine(rgb, moved, M, rgb.size(), cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar(bg.x(), bg.y(), bg.z()));
   } else {
     moved = rgb;
   }
@@ -398,7 +398,7 @@ ContractionEstimate ModelRefiner::refine(const std::function<ContractionEstimate
   for (int it = 0; it < options_.iterations; ++it) {
     LocalModel lm;
     lm.x_ref = e.values;
-    settle_static(world_, controls_of(lm.x_ref), &state_);
+    settle_static(world_, controls_of(lm.x_ref), &state_, options_.settle_tolerance);
     ++settles_;
     lm.base = sampled_outlines(world_, makeup_, view_, sampling_, state_);
     // finite differences for the active parameters, reused while the estimate stays close

@@ -125,6 +125,7 @@ struct RefineOptions {
   Real active = 0.03;         // parameters above this fraction of their range count as active
   Real step = 0.05;           // finite-difference step, fraction of the range (the jaw: 1 degree)
   Real refresh = 0.08;        // recompute the differences when a parameter moved this far (fraction of range)
+  Real settle_tolerance = 1e-4;  // largest residual force of each settle (1e-5 moved no estimate by more than 0.005)
 };
 
 class ModelRefiner {

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -450,7 +451,7 @@ Runner add_analyze(CLI::App& app) {
     std::string input, contours, out, camera, response;
     bool auto_init = false, draw = false, no_panels = false;
     int max_frames = 0, refine = 2, panel_every = 1;
-    double coarse = 0, tolerance = 1e-3, sparsity = 0.04;
+    double coarse = 0, tolerance = 3e-4, sparsity = 0.04;
     std::string drive = "model";
   };
   auto a = std::make_shared<Args>();
@@ -478,6 +479,9 @@ Runner add_analyze(CLI::App& app) {
   sub->add_option("--panel-every", a->panel_every, "write a panel every N frames")->capture_default_str();
   return [a] {
     const auto t_start = std::chrono::steady_clock::now();
+    // the estimators' products are small (about 1,000 x 30): Eigen's OpenMP GEMM only adds
+    // thread hand-offs, which on a busy 2-core machine cost more than the products
+    Eigen::setNbThreads(1);
     if (!a->auto_init && !a->draw && a->contours.empty())
       throw UsageError{"analyze: give the initial contours: --contours FILE, --auto-init or --draw"};
     if (a->refine < 0 || a->refine > 10) throw UsageError{"--refine must lie in 0..10"};

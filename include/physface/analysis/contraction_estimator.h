@@ -90,7 +90,7 @@ int bounded_least_squares(const Eigen::MatrixXd& A, const Eigen::VectorXd& b, co
 /// Options of both estimators.
 struct EstimatorOptions {
   int gauss_newton_iterations = 4;   // model estimator: outer iterations (new closest points each)
-  Real ridge = 1e-3;                 // model estimator: lambda per parameter, relative to its range^2
+  Real ridge = 1e-6;                 // model estimator: lambda per parameter, relative to its range^2
                                      // and the mean diagonal of the normal matrix
   Real max_match_distance = 6.0;     // px: outline points farther than this from the tracked curve are dropped
   /// model estimator: Huber weights on the point-to-curve residuals beyond this many pixels
@@ -104,6 +104,10 @@ struct EstimatorOptions {
   /// model estimator: an L1 (sparsity) weight on every contraction, as a fraction of its range: a
   /// muscle whose evidence is below about this much stays at 0. 0 = none.
   Real sparsity = 0.0;
+  /// model estimator, with sparsity > 0: the L1 weight also holds at 0 a muscle whose pull on the
+  /// fit is below this many times the residual noise (rms px) along its response column, so that
+  /// weakly visible muscles do not pick up image noise.
+  Real noise_threshold = 3.0;
   bool estimate_head_rotation = true;
   /// Register the model's outlines to the first frame by a similarity transform (real footage,
   /// a different face or camera). Off when the camera of a synthetic sequence is known exactly.
