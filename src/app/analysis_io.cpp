@@ -1,9 +1,11 @@
 // Files of the analysis commands (see analysis_io.h).
 #include "app/analysis_io.h"
 
+#include <fcntl.h>
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -13,6 +15,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/videoio.hpp>
 
 namespace physface {
@@ -322,9 +325,25 @@ Status read_frames(const std::string& input, int max_frames, std::vector<cv::Mat
   }
   *frame_dir = "";
   cv::VideoCapture cap;
-  try {
-    cap.open(input);
-  } catch (const cv::Exception&) {
+  {
+    // FFmpeg and GStreamer print their own diagnostics on stderr when a file is not a video; the
+    // user gets our one line instead, so their stderr is muted while the file is probed
+    cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_SILENT);
+    std::fflush(stderr);
+    const int saved = dup(STDERR_FILENO);
+    const int null_fd = open("/dev/null", O_WRONLY);
+    if (saved >= 0 && null_fd >= 0) dup2(null_fd, STDERR_FILENO);
+    try {
+      cap.open(input, cv::CAP_FFMPEG);
+      if (!cap.isOpened()) cap.open(input, cv::CAP_ANY);
+    } catch (const cv::Exception&) {
+    }
+    std::fflush(stderr);
+    if (saved >= 0) {
+      dup2(saved, STDERR_FILENO);
+      close(saved);
+    }
+    if (null_fd >= 0) close(null_fd);
   }
   if (!cap.isOpened()) return Status::error(input + ": cannot be opened as a video (or image folder)");
   const double rate = cap.get(cv::CAP_PROP_FPS);

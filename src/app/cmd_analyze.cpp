@@ -27,6 +27,7 @@
 #include "app/analysis_io.h"
 #include "app/analysis_model.h"
 #include "app/commands.h"
+#include "app/face_init.h"
 #include "app/face_view.h"
 #include "physface/facs/timeline.h"
 #include "physface/io/image_io.h"
@@ -458,7 +459,7 @@ Runner add_analyze(CLI::App& app) {
   a->scene.add(sub);
   sub->add_option("INPUT", a->input, "video file, image folder, or a synth-video directory")->required();
   auto* c1 = sub->add_option("--contours", a->contours, "initial contours (JSON, as initial_contours.json)");
-  auto* c2 = sub->add_flag("--auto-init", a->auto_init, "initial contours from the model's projected features (synth-video input)");
+  auto* c2 = sub->add_flag("--auto-init", a->auto_init, "initial contours: the model's projected features (synth-video input) or, for other footage, placed by the Haar face detector");
   auto* c3 = sub->add_flag("--draw", a->draw, "draw the initial contours with the mouse on the first frame");
   c1->excludes(c2)->excludes(c3);
   c2->excludes(c3);
@@ -519,9 +520,6 @@ Runner add_analyze(CLI::App& app) {
     if (!a->auto_init)
       if (Status s = validate_contours(initial, width, height); !s)
         throw UsageError{(a->contours.empty() ? std::string("--draw") : a->contours) + ": " + s.message};
-    if (a->auto_init && !known_camera)
-      throw UsageError{"--auto-init needs the camera of a synth-video sequence (INPUT/camera.json or --camera); for other "
-                       "footage give --contours FILE or --draw (a face-detector start is not built in: see docs/analysis.md)"};
     StagedDirectory out(a->out);
     // the model: world, make-up, view, the response to every muscle (cached when asked)
     World w;
@@ -535,10 +533,20 @@ Runner add_analyze(CLI::App& app) {
     if (known_camera && cam.scene != w.scene.name)
       throw UsageError{camera_path + ": made for scene '" + cam.scene + "', the analysis uses '" + w.scene.name + "'"};
     const ResponseSampling sampling = response_sampling(w, mk, cam.view);
-    if (a->auto_init) {
+    if (a->auto_init && known_camera) {
+      // a synthetic sequence: the model's own outlines, projected by the sequence's camera
       const SimState rest = make_rest_state(w.model);
       initial = project_outlines(w, mk, cam.view, rest);
       if (Status s = validate_contours(initial, width, height); !s) throw UsageError{"--auto-init: " + s.message};
+    } else if (a->auto_init) {
+      // footage: the Haar face detector places the model's outlines, the snakes refine them
+      FaceDetection det;
+      if (Status s = detect_initial_contours(w, mk, cam.view, frames[0], &initial, &det); !s) throw UsageError{s.message};
+      std::cout << "face found at (" << det.face.x << ", " << det.face.y << ") " << det.face.width << "x" << det.face.height
+                << " px in frame 0; feature template placed at scale " << std::fixed << std::setprecision(3)
+                << std::hypot(det.affine(0, 0), det.affine(1, 0)) << " (box " << det.scale << ")"
+                << (det.aligned ? ", aligned to the frame" : ", box only: the image alignment did not converge")
+                << std::defaultfloat << "\n";
     }
     const auto t_resp = std::chrono::steady_clock::now();
     FeatureResponse response;
