@@ -499,4 +499,31 @@ Status add_cross_terms(const World& w, const Makeup& mk, const AnalysisView& v, 
   return Status::success();
 }
 
+// rule ties from the FACS table: a muscle the rules do not read follows a ruled muscle of the same
+// side that the same action unit drives (AU 1: the medial frontalis strand with the inner frontalis)
+std::vector<EstimatorOptions::Tie> default_rule_ties(const World& w) {
+  const std::vector<std::string>& ruled = RuleEstimator::paper_muscles();
+  auto side = [](const std::string& n) {
+    if (n.size() > 5 && n.compare(n.size() - 5, 5, "_left") == 0) return std::string("left");
+    if (n.size() > 6 && n.compare(n.size() - 6, 6, "_right") == 0) return std::string("right");
+    return std::string();
+  };
+  std::vector<EstimatorOptions::Tie> ties;
+  std::vector<std::string> tied;
+  for (const ActionUnit& au : w.facs.aus)
+    for (const MuscleWeight& lead : au.muscles) {
+      const std::string& ln = w.rig.names[static_cast<std::size_t>(lead.muscle)];
+      if (std::find(ruled.begin(), ruled.end(), ln) == ruled.end() || lead.weight <= 0) continue;
+      for (const MuscleWeight& f : au.muscles) {
+        const std::string& fn = w.rig.names[static_cast<std::size_t>(f.muscle)];
+        if (std::find(ruled.begin(), ruled.end(), fn) != ruled.end()) continue;
+        if (std::find(tied.begin(), tied.end(), fn) != tied.end() || side(fn) != side(ln) || side(fn).empty()) continue;
+        ties.push_back({fn, ln, f.weight / lead.weight});
+        tied.push_back(fn);
+      }
+    }
+  return ties;
+}
+
+
 }  // namespace physface

@@ -21,6 +21,10 @@ class Mat;
 
 namespace physface {
 
+/// The snakes' convergence tolerance of `physface analyze` (px per step across the contours):
+/// 1e-3 stopped drifting contours early enough to bias weak muscles under head motion.
+constexpr Real kAnalyzeSnakeTolerance = 3e-4;
+
 /// What a static settle did.
 struct StaticSettleSummary {
   int iterations = 0;
@@ -163,5 +167,9 @@ std::vector<std::pair<Index, Index>> overlapping_pairs(const FeatureResponse& re
 Status add_cross_terms(const World& world, const Makeup& makeup, const AnalysisView& view,
                        const ResponseSampling& sampling, const std::vector<std::pair<Index, Index>>& pairs,
                        FeatureResponse* response, const std::function<void(int, int)>& progress = {});
+
+/// Rule ties from the FACS table: a muscle the rules do not read follows a ruled muscle of the same
+/// side that the same action unit drives, in the table's ratio.
+std::vector<EstimatorOptions::Tie> default_rule_ties(const World& world);
 
 }  // namespace physface

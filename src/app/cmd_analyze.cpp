@@ -249,32 +249,6 @@ std::vector<FeatureContour> draw_contours_with_mouse(const cv::Mat& frame) {
   return out;
 }
 
-// rule ties from the FACS table: a muscle the rules do not read follows a ruled muscle of the same
-// side that the same action unit drives (AU 1: the medial frontalis strand with the inner frontalis)
-std::vector<EstimatorOptions::Tie> rule_ties(const World& w) {
-  const std::vector<std::string>& ruled = RuleEstimator::paper_muscles();
-  auto side = [](const std::string& n) {
-    if (n.size() > 5 && n.compare(n.size() - 5, 5, "_left") == 0) return std::string("left");
-    if (n.size() > 6 && n.compare(n.size() - 6, 6, "_right") == 0) return std::string("right");
-    return std::string();
-  };
-  std::vector<EstimatorOptions::Tie> ties;
-  std::vector<std::string> tied;
-  for (const ActionUnit& au : w.facs.aus)
-    for (const MuscleWeight& lead : au.muscles) {
-      const std::string& ln = w.rig.names[static_cast<std::size_t>(lead.muscle)];
-      if (std::find(ruled.begin(), ruled.end(), ln) == ruled.end() || lead.weight <= 0) continue;
-      for (const MuscleWeight& f : au.muscles) {
-        const std::string& fn = w.rig.names[static_cast<std::size_t>(f.muscle)];
-        if (std::find(ruled.begin(), ruled.end(), fn) != ruled.end()) continue;
-        if (std::find(tied.begin(), tied.end(), fn) != tied.end() || side(fn) != side(ln) || side(fn).empty()) continue;
-        ties.push_back({fn, ln, f.weight / lead.weight});
-        tied.push_back(fn);
-      }
-    }
-  return ties;
-}
-
 struct Accuracy {
   std::string estimator, param;
   double rms = 0, r = 0, max_abs = 0, truth_max = 0;
@@ -452,7 +426,7 @@ Runner add_analyze(CLI::App& app) {
     std::string input, contours, out, camera, response;
     bool auto_init = false, draw = false, no_panels = false;
     int max_frames = 0, refine = 2, panel_every = 1;
-    double coarse = 0, tolerance = 3e-4, sparsity = 0.04;
+    double coarse = 0, tolerance = kAnalyzeSnakeTolerance, sparsity = 0.04;
     std::string drive = "model";
   };
   auto a = std::make_shared<Args>();
@@ -575,7 +549,7 @@ Runner add_analyze(CLI::App& app) {
     EstimatorOptions eo;
     eo.sparsity = a->sparsity;
     eo.register_first_frame = !known_camera;
-    eo.rule_ties = rule_ties(w);
+    eo.rule_ties = default_rule_ties(w);
     ModelEstimator model_est(response, eo);
     RuleEstimator rule_est(response, eo);
     RefineOptions ro;

@@ -13,6 +13,7 @@
 #include "app/bench_reference.h"
 #include "app/commands.h"
 #include "app/bench_accuracy.h"
+#include "app/bench_analysis.h"
 #include "app/face_view.h"
 
 namespace physface {
@@ -36,13 +37,17 @@ Runner add_bench(CLI::App& app) {
   sub->add_option("-o,--output", *out, "directory for results.json and results.md");
   auto render = std::make_shared<bool>(true);
   auto suite = std::make_shared<std::string>("speed");
-  sub->add_option("--suite", *suite, "speed | work-precision | stability | all")->capture_default_str();
+  sub->add_option("--suite", *suite, "speed | work-precision | stability | analysis | all")->capture_default_str();
   sub->add_flag("--render,!--no-render", *render, "also measure frames/s of the default face at 512x512");
   return [quick, scenes, out, render, suite] {
     if (!out->empty() && !std::filesystem::is_directory(*out))
       throw UsageError{*out + ": the output directory does not exist"};
-    if (*suite != "speed" && *suite != "work-precision" && *suite != "stability" && *suite != "all")
-      throw UsageError{"--suite '" + *suite + "': expected speed, work-precision, stability or all"};
+    if (*suite != "speed" && *suite != "work-precision" && *suite != "stability" && *suite != "analysis" && *suite != "all")
+      throw UsageError{"--suite '" + *suite + "': expected speed, work-precision, stability, analysis or all"};
+    if (*suite == "analysis") {
+      std::cout << "\n" << run_analysis_bench(*quick, *out);
+      return 0;
+    }
     if (*suite != "speed") {
       if (out->empty()) throw UsageError{"--suite " + *suite + " needs -o DIR for its CSV and plots"};
       AccuracyOptions a;
@@ -51,6 +56,7 @@ Runner add_bench(CLI::App& app) {
       a.scenes = *scenes;
       if (*suite == "work-precision" || *suite == "all") std::cout << run_work_precision(a);
       if (*suite == "stability" || *suite == "all") std::cout << run_stability_map(a);
+      if (*suite == "all") std::cout << "\n" << run_analysis_bench(*quick, *out);
       if (*suite != "all") return 0;
     }
     std::vector<std::unique_ptr<BenchCase>> cases;
