@@ -242,7 +242,7 @@ Status render_synthetic_frame(AnalysisRenderer& r, const AnalysisView& v, const 
     const Eigen::Vector2d off = c2 + 2 * Eigen::Vector2d(pose.tx, pose.ty) - R * c2;
     cv::Mat M = (cv::Mat_<double>(2, 3) << R(0, 0), R(0, 1), off.x(), R(1, 0), R(1, 1), off.y());
     const Vec3 bg = default_render_options().background * 255.0;
-    cv::warpAffine(rgb, moved, M, rgb.size(), cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(bg.x(), bg.y(), bg.z()));
+    cv::warpAffine(rgb, moved, M, rgb.size(), cv::INTER_CUBIC, cv::BORDER_CONSTANT, cv::Scalar(bg.x(), bg.y(), bg.z()));
   } else {
     moved = rgb;
   }
@@ -398,7 +398,7 @@ ContractionEstimate ModelRefiner::refine(const std::function<ContractionEstimate
   for (int it = 0; it < options_.iterations; ++it) {
     LocalModel lm;
     lm.x_ref = e.values;
-    settle_static(world_, controls_of(lm.x_ref), &state_);
+    settle_static(world_, controls_of(lm.x_ref), &state_, options_.settle_tolerance);
     ++settles_;
     lm.base = sampled_outlines(world_, makeup_, view_, sampling_, state_);
     // finite differences for the active parameters, reused while the estimate stays close
@@ -498,5 +498,32 @@ Status add_cross_terms(const World& w, const Makeup& mk, const AnalysisView& v, 
   }
   return Status::success();
 }
+
+// rule ties from the FACS table: a muscle the rules do not read follows a ruled muscle of the same
+// side that the same action unit drives (AU 1: the medial frontalis strand with the inner frontalis)
+std::vector<EstimatorOptions::Tie> default_rule_ties(const World& w) {
+  const std::vector<std::string>& ruled = RuleEstimator::paper_muscles();
+  auto side = [](const std::string& n) {
+    if (n.size() > 5 && n.compare(n.size() - 5, 5, "_left") == 0) return std::string("left");
+    if (n.size() > 6 && n.compare(n.size() - 6, 6, "_right") == 0) return std::string("right");
+    return std::string();
+  };
+  std::vector<EstimatorOptions::Tie> ties;
+  std::vector<std::string> tied;
+  for (const ActionUnit& au : w.facs.aus)
+    for (const MuscleWeight& lead : au.muscles) {
+      const std::string& ln = w.rig.names[static_cast<std::size_t>(lead.muscle)];
+      if (std::find(ruled.begin(), ruled.end(), ln) == ruled.end() || lead.weight <= 0) continue;
+      for (const MuscleWeight& f : au.muscles) {
+        const std::string& fn = w.rig.names[static_cast<std::size_t>(f.muscle)];
+        if (std::find(ruled.begin(), ruled.end(), fn) != ruled.end()) continue;
+        if (std::find(tied.begin(), tied.end(), fn) != tied.end() || side(fn) != side(ln) || side(fn).empty()) continue;
+        ties.push_back({fn, ln, f.weight / lead.weight});
+        tied.push_back(fn);
+      }
+    }
+  return ties;
+}
+
 
 }  // namespace physface

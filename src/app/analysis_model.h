@@ -21,6 +21,10 @@ class Mat;
 
 namespace physface {
 
+/// The snakes' convergence tolerance of `physface analyze` (px per step across the contours):
+/// 1e-3 stopped drifting contours early enough to bias weak muscles under head motion.
+constexpr Real kAnalyzeSnakeTolerance = 3e-4;
+
 /// What a static settle did.
 struct StaticSettleSummary {
   int iterations = 0;
@@ -125,6 +129,7 @@ struct RefineOptions {
   Real active = 0.03;         // parameters above this fraction of their range count as active
   Real step = 0.05;           // finite-difference step, fraction of the range (the jaw: 1 degree)
   Real refresh = 0.08;        // recompute the differences when a parameter moved this far (fraction of range)
+  Real settle_tolerance = 1e-4;  // largest residual force of each settle (1e-5 moved no estimate by more than 0.005)
 };
 
 class ModelRefiner {
@@ -162,5 +167,9 @@ std::vector<std::pair<Index, Index>> overlapping_pairs(const FeatureResponse& re
 Status add_cross_terms(const World& world, const Makeup& makeup, const AnalysisView& view,
                        const ResponseSampling& sampling, const std::vector<std::pair<Index, Index>>& pairs,
                        FeatureResponse* response, const std::function<void(int, int)>& progress = {});
+
+/// Rule ties from the FACS table: a muscle the rules do not read follows a ruled muscle of the same
+/// side that the same action unit drives, in the table's ratio.
+std::vector<EstimatorOptions::Tie> default_rule_ties(const World& world);
 
 }  // namespace physface

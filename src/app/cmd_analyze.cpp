@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -26,6 +27,7 @@
 #include "app/analysis_io.h"
 #include "app/analysis_model.h"
 #include "app/commands.h"
+#include "app/face_init.h"
 #include "app/face_view.h"
 #include "physface/facs/timeline.h"
 #include "physface/io/image_io.h"
@@ -247,32 +249,6 @@ std::vector<FeatureContour> draw_contours_with_mouse(const cv::Mat& frame) {
   return out;
 }
 
-// rule ties from the FACS table: a muscle the rules do not read follows a ruled muscle of the same
-// side that the same action unit drives (AU 1: the medial frontalis strand with the inner frontalis)
-std::vector<EstimatorOptions::Tie> rule_ties(const World& w) {
-  const std::vector<std::string>& ruled = RuleEstimator::paper_muscles();
-  auto side = [](const std::string& n) {
-    if (n.size() > 5 && n.compare(n.size() - 5, 5, "_left") == 0) return std::string("left");
-    if (n.size() > 6 && n.compare(n.size() - 6, 6, "_right") == 0) return std::string("right");
-    return std::string();
-  };
-  std::vector<EstimatorOptions::Tie> ties;
-  std::vector<std::string> tied;
-  for (const ActionUnit& au : w.facs.aus)
-    for (const MuscleWeight& lead : au.muscles) {
-      const std::string& ln = w.rig.names[static_cast<std::size_t>(lead.muscle)];
-      if (std::find(ruled.begin(), ruled.end(), ln) == ruled.end() || lead.weight <= 0) continue;
-      for (const MuscleWeight& f : au.muscles) {
-        const std::string& fn = w.rig.names[static_cast<std::size_t>(f.muscle)];
-        if (std::find(ruled.begin(), ruled.end(), fn) != ruled.end()) continue;
-        if (std::find(tied.begin(), tied.end(), fn) != tied.end() || side(fn) != side(ln) || side(fn).empty()) continue;
-        ties.push_back({fn, ln, f.weight / lead.weight});
-        tied.push_back(fn);
-      }
-    }
-  return ties;
-}
-
 struct Accuracy {
   std::string estimator, param;
   double rms = 0, r = 0, max_abs = 0, truth_max = 0;
@@ -450,14 +426,14 @@ Runner add_analyze(CLI::App& app) {
     std::string input, contours, out, camera, response;
     bool auto_init = false, draw = false, no_panels = false;
     int max_frames = 0, refine = 2, panel_every = 1;
-    double coarse = 0, tolerance = 1e-3, sparsity = 0.04;
+    double coarse = 0, tolerance = kAnalyzeSnakeTolerance, sparsity = 0.04;
     std::string drive = "model";
   };
   auto a = std::make_shared<Args>();
   a->scene.add(sub);
   sub->add_option("INPUT", a->input, "video file, image folder, or a synth-video directory")->required();
   auto* c1 = sub->add_option("--contours", a->contours, "initial contours (JSON, as initial_contours.json)");
-  auto* c2 = sub->add_flag("--auto-init", a->auto_init, "initial contours from the model's projected features (synth-video input)");
+  auto* c2 = sub->add_flag("--auto-init", a->auto_init, "initial contours: the model's projected features (synth-video input) or, for other footage, placed by the Haar face detector");
   auto* c3 = sub->add_flag("--draw", a->draw, "draw the initial contours with the mouse on the first frame");
   c1->excludes(c2)->excludes(c3);
   c2->excludes(c3);
@@ -478,6 +454,9 @@ Runner add_analyze(CLI::App& app) {
   sub->add_option("--panel-every", a->panel_every, "write a panel every N frames")->capture_default_str();
   return [a] {
     const auto t_start = std::chrono::steady_clock::now();
+    // the estimators' products are small (about 1,000 x 30): Eigen's OpenMP GEMM only adds
+    // thread hand-offs, which on a busy 2-core machine cost more than the products
+    Eigen::setNbThreads(1);
     if (!a->auto_init && !a->draw && a->contours.empty())
       throw UsageError{"analyze: give the initial contours: --contours FILE, --auto-init or --draw"};
     if (a->refine < 0 || a->refine > 10) throw UsageError{"--refine must lie in 0..10"};
@@ -515,9 +494,6 @@ Runner add_analyze(CLI::App& app) {
     if (!a->auto_init)
       if (Status s = validate_contours(initial, width, height); !s)
         throw UsageError{(a->contours.empty() ? std::string("--draw") : a->contours) + ": " + s.message};
-    if (a->auto_init && !known_camera)
-      throw UsageError{"--auto-init needs the camera of a synth-video sequence (INPUT/camera.json or --camera); for other "
-                       "footage give --contours FILE or --draw (a face-detector start is not built in: see docs/analysis.md)"};
     StagedDirectory out(a->out);
     // the model: world, make-up, view, the response to every muscle (cached when asked)
     World w;
@@ -531,10 +507,20 @@ Runner add_analyze(CLI::App& app) {
     if (known_camera && cam.scene != w.scene.name)
       throw UsageError{camera_path + ": made for scene '" + cam.scene + "', the analysis uses '" + w.scene.name + "'"};
     const ResponseSampling sampling = response_sampling(w, mk, cam.view);
-    if (a->auto_init) {
+    if (a->auto_init && known_camera) {
+      // a synthetic sequence: the model's own outlines, projected by the sequence's camera
       const SimState rest = make_rest_state(w.model);
       initial = project_outlines(w, mk, cam.view, rest);
       if (Status s = validate_contours(initial, width, height); !s) throw UsageError{"--auto-init: " + s.message};
+    } else if (a->auto_init) {
+      // footage: the Haar face detector places the model's outlines, the snakes refine them
+      FaceDetection det;
+      if (Status s = detect_initial_contours(w, mk, cam.view, frames[0], &initial, &det); !s) throw UsageError{s.message};
+      std::cout << "face found at (" << det.face.x << ", " << det.face.y << ") " << det.face.width << "x" << det.face.height
+                << " px in frame 0; feature template placed at scale " << std::fixed << std::setprecision(3)
+                << std::hypot(det.affine(0, 0), det.affine(1, 0)) << " (box " << det.scale << ")"
+                << (det.aligned ? ", aligned to the frame" : ", box only: the image alignment did not converge")
+                << std::defaultfloat << "\n";
     }
     const auto t_resp = std::chrono::steady_clock::now();
     FeatureResponse response;
@@ -563,7 +549,7 @@ Runner add_analyze(CLI::App& app) {
     EstimatorOptions eo;
     eo.sparsity = a->sparsity;
     eo.register_first_frame = !known_camera;
-    eo.rule_ties = rule_ties(w);
+    eo.rule_ties = default_rule_ties(w);
     ModelEstimator model_est(response, eo);
     RuleEstimator rule_est(response, eo);
     RefineOptions ro;

@@ -16,6 +16,7 @@
 #include "app/bench_accuracy.h"
 #include "app/bench_extreme.h"
 #include "app/bench_speed.h"
+#include "app/bench_analysis.h"
 #include "app/face_view.h"
 
 namespace physface {
@@ -39,15 +40,19 @@ Runner add_bench(CLI::App& app) {
   sub->add_option("-o,--output", *out, "directory for results.json and results.md");
   auto render = std::make_shared<bool>(true);
   auto suite = std::make_shared<std::string>("speed");
-  sub->add_option("--suite", *suite, "speed | work-precision | stability | extreme | scaling | peers | all")
+  sub->add_option("--suite", *suite, "speed | work-precision | stability | extreme | scaling | peers | analysis | all")
       ->capture_default_str();
   sub->add_flag("--render,!--no-render", *render, "also measure frames/s of the default face at 512x512");
   return [quick, scenes, out, render, suite] {
     if (!out->empty() && !std::filesystem::is_directory(*out))
       throw UsageError{*out + ": the output directory does not exist"};
-    const std::vector<std::string> suites{"speed", "work-precision", "stability", "extreme", "scaling", "peers", "all"};
+    const std::vector<std::string> suites{"speed", "work-precision", "stability", "extreme", "scaling", "peers", "analysis", "all"};
     if (std::find(suites.begin(), suites.end(), *suite) == suites.end())
-      throw UsageError{"--suite '" + *suite + "': expected speed, work-precision, stability, extreme, scaling, peers or all"};
+      throw UsageError{"--suite '" + *suite + "': expected speed, work-precision, stability, extreme, scaling, peers, analysis or all"};
+    if (*suite == "analysis") {
+      std::cout << "\n" << run_analysis_bench(*quick, *out);
+      return 0;
+    }
     if (*suite != "speed") {
       if (out->empty()) throw UsageError{"--suite " + *suite + " needs -o DIR for its CSV and tables"};
       auto wanted = [&](const char* name) { return *suite == name || *suite == "all"; };
@@ -67,6 +72,7 @@ Runner add_bench(CLI::App& app) {
       if (wanted("extreme")) std::cout << run_extreme_cases(ex);
       if (wanted("scaling")) std::cout << run_scaling(sp);
       if (wanted("peers")) std::cout << run_peers(sp);
+      if (wanted("analysis")) std::cout << "\n" << run_analysis_bench(*quick, *out);
       if (*suite != "all") return 0;
     }
     std::vector<std::unique_ptr<BenchCase>> cases;
