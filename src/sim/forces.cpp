@@ -457,6 +457,7 @@ ForceBuffers make_force_buffers(const FaceModel& model) {
   const auto size = static_cast<std::size_t>(4 * (model.n_nodes + model.force_layout.n_sinks()));
   b.x4.assign(size, 0.0);
   b.f4.assign(size, 0.0);
+  if (!model.force_layout.parts.empty()) b.f4_second.assign(size, 0.0);
   return b;
 }
 
@@ -1005,6 +1006,7 @@ void fit(ForceBuffers& b, const FaceModel& m) {
   const auto size = static_cast<std::size_t>(4 * (m.n_nodes + m.force_layout.n_sinks()));
   if (b.x4.size() < size) b.x4.assign(size, 0.0);
   if (b.f4.size() < size) b.f4.assign(size, 0.0);
+  if (!m.force_layout.parts.empty() && b.f4_second.size() < size) b.f4_second.assign(size, 0.0);
 }
 
 // the sink nodes after the n real ones (copy_out and accel_out clear only the real ones)
@@ -1070,15 +1072,20 @@ void static_forces_f4(const FaceModel& m, const Kernels& k, const Real* x, const
 // that may compute the next pass's positions). Threads split the node loops into ranges (multiples
 // of 4 nodes, so the SIMD output passes treat every node alike), run the two halves concurrently,
 // then one thread adds the terms across the cut and the drives: three synchronisations per pass.
-// Per node the order of every sum is fixed, so the result does not depend on the thread count.
+// The second half accumulates into its own buffer (f4_second): the halves' nodes interleave in
+// memory, and sharing f4's cache lines between the threads measured as slow as one thread (false
+// sharing). Each node's force is then (gravity + first half + cut + drives) + second half, the same
+// sums in the same order whatever the thread count, so the result does not depend on it.
 template <class After>
 void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, const Real* const* xs,
                         const Real* const* vs, Real* const* as, const Real* drive_target, ForceBuffers& b, Real* f,
                         const After& after) {
   const Index n = m.n_nodes;
   Real* f4 = b.f4.data();
+  Real* f4b = b.f4_second.data();
   Real* x4 = b.x4.data();
   const auto& parts = m.force_layout.parts;
+  auto half = [&](int h) { run_layout(k, parts[h], m.spring_law, 3, x4, h == 0 ? f4 : f4b); };
   auto range = [n](int t, int nt, Index* lo, Index* hi) {
     const Index blocks = (n + 3) / 4;
     *lo = std::min(n, 4 * (blocks * t / nt));
@@ -1086,6 +1093,10 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
   };
   auto finish = [&](int p, Index lo, Index hi) {
     if (hi <= lo) return;
+    for (Index i = 4 * lo; i < 4 * hi; ++i) {
+      f4[i] += f4b[i];
+      f4b[i] = 0;
+    }
     if (as[p]) k.accel_out(m.node_inv_mass.data() + lo, m.node_damping.data() + lo, f4 + 4 * lo, vs[p] + 3 * lo,
                            f + 3 * lo, as[p] + 3 * lo, hi - lo);
     else k.copy_out(f4 + 4 * lo, f + 3 * lo, hi - lo, false);
@@ -1105,7 +1116,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
       for (int p = 0; p < n_passes; ++p) {
         start_nodes(m, xs[p], x4, f4, lo, hi);  // (reads only what this thread's `after` wrote)
 #pragma omp barrier
-        for (int h = t; h < 2; h += nt) run_layout(k, parts[h], m.spring_law, 3, x4, f4);
+        for (int h = t; h < 2; h += nt) half(h);
 #pragma omp barrier
 #pragma omp single
         cut_and_drives();
@@ -1113,17 +1124,19 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
       }
     }
     clear_sinks(m, f4);
+    clear_sinks(m, f4b);
     return;
   }
 #endif
   for (int p = 0; p < n_passes; ++p) {
     start_nodes(m, xs[p], x4, f4, 0, n);
-    run_layout(k, parts[0], m.spring_law, 3, x4, f4);
-    run_layout(k, parts[1], m.spring_law, 3, x4, f4);
+    half(0);
+    half(1);
     cut_and_drives();
     finish(p, 0, n);
   }
   clear_sinks(m, f4);
+  clear_sinks(m, f4b);
 }
 
 void partitioned_forces(const FaceModel& m, const Kernels& k, const Real* x, const Real* v, const Real* drive_target,

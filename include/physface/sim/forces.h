@@ -18,6 +18,7 @@ inline Real biphasic_tension(Real e, Real alpha, Real beta, Real knee, SpringLaw
 struct ForceBuffers {
   AlignedVector<Real> x4;  // 4 * (n_nodes + n_sinks) positions copied from x
   AlignedVector<Real> f4;  // 4 * (n_nodes + n_sinks) force accumulator; all zero between calls
+  AlignedVector<Real> f4_second;  // partitioned models: the second half's accumulator (same size; zero)
   // OpenMP threads for models with a partitioned layout (ForceLayout::parts; smaller models always
   // run on one); step() sets it from SimOptions::threads. The result does not depend on it.
   int threads = 1;
