@@ -64,6 +64,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <thread>
 #include <cmath>
 #include <cstdint>
 #include <map>
@@ -1108,19 +1109,71 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
   };
 #ifdef _OPENMP
   if (b.threads > 1) {
-#pragma omp parallel num_threads(b.threads)
+    // Two threads, but neither ever waits for work the other has not started: each phase holds two
+    // tasks (the halves, then the two halves of the node range for the output pass) that either
+    // thread claims; thread 0 also does the serial parts (the input pass, the cut and the drives).
+    // On a machine whose other core is busy the helper is often descheduled, and OpenMP barriers
+    // (which wait for every thread, spinning by default) then measured 20-60x slower than one
+    // thread; with claiming, thread 0 simply does the unclaimed task itself. The helper sleeps
+    // (futex) between phases. Who runs a task does not change what it computes.
+    constexpr std::uint64_t kExit = ~std::uint64_t(0);
+    std::atomic<std::uint64_t> word{0};  // (phase << 8) | next task index to claim
+    std::atomic<int> done{0};            // tasks finished in the current phase
+    // phase ph = 1, 2, ...: kind (ph - 1) % 2 (0 the halves, 1 the output pass) of pass (ph - 1) / 2
+    auto run_task = [&](int kind, int pass, int task) {
+      if (kind == 0) {
+        half(task);
+      } else {
+        Index lo, hi;
+        range(task, 2, &lo, &hi);
+        finish(pass, lo, hi);
+      }
+    };
+    // claims and runs tasks of phase `ph` until none is left
+    auto work = [&](std::uint64_t ph) {
+      const int kind = static_cast<int>((ph - 1) % 2), pass = static_cast<int>((ph - 1) / 2);
+      std::uint64_t w = word.load(std::memory_order_acquire);
+      while ((w >> 8) == ph && (w & 0xff) < 2) {
+        if (word.compare_exchange_weak(w, w + 1, std::memory_order_acq_rel)) {
+          run_task(kind, pass, static_cast<int>(w & 0xff));
+          done.fetch_add(1, std::memory_order_release);
+          w = word.load(std::memory_order_acquire);
+        }
+      }
+    };
+#pragma omp parallel num_threads(2)
     {
-      const int t = omp_get_thread_num(), nt = omp_get_num_threads();
-      Index lo, hi;
-      range(t, nt, &lo, &hi);
-      for (int p = 0; p < n_passes; ++p) {
-        start_nodes(m, xs[p], x4, f4, lo, hi);  // (reads only what this thread's `after` wrote)
-#pragma omp barrier
-        for (int h = t; h < 2; h += nt) half(h);
-#pragma omp barrier
-#pragma omp single
-        cut_and_drives();
-        finish(p, lo, hi);
+      if (omp_get_thread_num() == 0) {
+        std::uint64_t ph = 0;
+        auto publish = [&] {
+          done.store(0, std::memory_order_relaxed);
+          word.store(++ph << 8, std::memory_order_release);
+          word.notify_one();
+          work(ph);
+          for (int spins = 0; done.load(std::memory_order_acquire) < 2; ++spins)
+            if (spins > 64) std::this_thread::yield();
+        };
+        for (int p = 0; p < n_passes; ++p) {
+          start_nodes(m, xs[p], x4, f4, 0, n);
+          publish();  // the halves
+          cut_and_drives();
+          publish();  // the output pass (and `after`)
+        }
+        word.store(kExit, std::memory_order_release);
+        word.notify_one();
+      } else if (omp_get_thread_num() == 1) {
+        std::uint64_t seen = 0;
+        for (;;) {
+          std::uint64_t w = word.load(std::memory_order_acquire);
+          for (int spins = 0; (w >> 8) == seen && w != kExit; ++spins) {
+            if (spins < 64) _mm_pause();
+            else word.wait(w, std::memory_order_acquire);
+            w = word.load(std::memory_order_acquire);
+          }
+          if (w == kExit) break;
+          seen = w >> 8;
+          work(seen);
+        }
       }
     }
     clear_sinks(m, f4);
