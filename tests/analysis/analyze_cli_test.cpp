@@ -14,6 +14,8 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "physface/analysis/contraction_estimator.h"
+
 namespace {
 
 namespace fs = std::filesystem;
@@ -45,6 +47,8 @@ json read_json(const std::string& path) {
   std::ifstream f(path);
   return json::parse(f);
 }
+
+std::vector<std::vector<double>> read_table(const std::string& path, std::vector<std::string>* header);
 
 int count_lines(const std::string& path) {
   std::ifstream f(path);
@@ -102,6 +106,27 @@ void check_expression(const std::string& expression) {
     }
   }
   EXPECT_GE(moving, 2) << "the expression should move at least two estimated parameters";
+  // the snakes lie on the make-up edges: mean node distance to the true outlines (the model's
+  // projected make-up boundaries, rendered and noised) below half a pixel over all frames
+  const json tracked = read_json(out + "/contours.json"), truth = read_json(seq + "/truth_contours.json");
+  double sum = 0;
+  long n = 0;
+  for (std::size_t k = 0; k < tracked["frames"].size(); ++k)
+    for (const json& c : tracked["frames"][k]["contours"])
+      for (const json& t : truth["frames"][k]["contours"]) {
+        if (t["name"] != c["name"]) continue;
+        physface::Matrix2X poly(2, static_cast<physface::Index>(t["points"].size()));
+        for (std::size_t i = 0; i < t["points"].size(); ++i) {
+          poly(0, static_cast<physface::Index>(i)) = t["points"][i][0].get<double>();
+          poly(1, static_cast<physface::Index>(i)) = t["points"][i][1].get<double>();
+        }
+        for (const json& p : c["points"]) {
+          sum += physface::closest_on_polyline(poly, t["closed"].get<bool>(), Eigen::Vector2d(p[0], p[1])).distance;
+          ++n;
+        }
+      }
+  ASSERT_GT(n, 1000);
+  EXPECT_LT(sum / n, 0.5) << "mean snake-to-edge distance (px)";
 }
 
 TEST(AnalyzeCli, SurpriseIsRecovered) { check_expression("surprise"); }
@@ -136,6 +161,25 @@ TEST(AnalyzeCli, WritesContoursTablesPanelsAndVideo) {
   EXPECT_GT(panel.cols, 2 * panel.rows);
   // no staging directory is left behind
   for (const auto& e : fs::directory_iterator(d)) EXPECT_EQ(e.path().filename().string().rfind(".", 0), std::string::npos) << e.path();
+}
+
+TEST(AnalyzeCli, ReadsAVideoFile) {
+  const std::string d = dir("video");
+  const std::string seq = d + "/seq", out = d + "/out";
+  ASSERT_EQ(sh("synth-video --expression surprise --frames 9 --video -o " + seq).code, 0);
+  ASSERT_TRUE(fs::exists(seq + "/video.mp4"));
+  Out a = sh("analyze " + seq + "/video.mp4 --contours " + seq + "/initial_contours.json --no-panels -o " + out);
+  ASSERT_EQ(a.code, 0) << a.text;
+  const json summary = read_json(out + "/summary.json");
+  EXPECT_EQ(summary["frames"], 9);
+  // the brows go up in surprise: the model estimate of the frontalis grows (the codec's losses aside)
+  std::vector<std::string> header;
+  const auto rows = read_table(out + "/contractions_model.csv", &header);
+  const auto col = std::find(header.begin(), header.end(), "frontalis_inner_left") - header.begin();
+  ASSERT_LT(static_cast<std::size_t>(col), header.size());
+  ASSERT_EQ(rows.size(), 9u);
+  EXPECT_GT(rows[4][col], 0.5);
+  EXPECT_LT(rows[0][col], 0.05);
 }
 
 TEST(AnalyzeCli, SyntheticOptionsChangeTheFrames) {
