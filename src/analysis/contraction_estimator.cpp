@@ -862,6 +862,7 @@ Status RuleEstimator::calibrate(const std::vector<FeatureContour>& contours) {
   // the head frame: the hairline points that no muscle of the model moves
   hair_contour_ = -1;
   stable_hairline_.clear();
+  last_values_.clear();
   for (std::size_t k = 0; k < response_.contours.size(); ++k)
     if (response_.contours[k].name == "hairline") hair_contour_ = static_cast<Index>(k);
   const FeatureContour* hair = find_tracked(contours, "hairline");
@@ -895,17 +896,26 @@ ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& c
     ~Reset() { *p = nullptr; }
   } reset{&local_};
   const Eigen::Vector2d centre = response_.head_centre;
-  // 5. head reference frame: a rigid point-to-line fit of the stable hairline points
+  // 5. head reference frame: a rigid point-to-line fit of the stable hairline points, where the
+  // model puts them for the contractions of the previous estimate (the last refinement round's, or
+  // the previous frame's): "stable" points still move a few tenths of a pixel with the frontalis,
+  // and taken as fixed they made the head follow the brows and the frontalis come out 20-35 % low
   const FeatureContour* hair = find_tracked(contours, "hairline");
   Eigen::Vector3d pose(head_.tx, head_.ty, head_.roll_deg * kPi / 180.0);
+  Matrix2X hair_now = hair_rest_;
   if (hair && stable_hairline_.size() >= 3) {
+    const std::vector<Real>& c_head = local_ ? local_->x_ref : last_values_;
+    if (c_head.size() == P) {
+      const Matrix2X q = predict(static_cast<std::size_t>(hair_contour_), stable_hairline_, c_head);
+      for (std::size_t i = 0; i < stable_hairline_.size(); ++i) hair_now.col(stable_hairline_[i]) = q.col(static_cast<Index>(i));
+    }
     for (int it = 0; it < 6; ++it) {
       const Eigen::Matrix2d R = rotation(pose[2]), dR = rotation_derivative(pose[2]);
       Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
       Eigen::Vector3d g = Eigen::Vector3d::Zero();
       int rows = 0;
       for (Index j : stable_hairline_) {
-        const Eigen::Vector2d local = Eigen::Vector2d(hair_rest_.col(j)) - centre;
+        const Eigen::Vector2d local = Eigen::Vector2d(hair_now.col(j)) - centre;
         const Eigen::Vector2d q = R * local + centre + pose.head<2>();
         const CurveMatch m = closest_on_polyline(hair->points, hair->closed, q);
         if (!m.interior || m.distance > options_.max_match_distance) continue;
@@ -1025,6 +1035,7 @@ ContractionEstimate RuleEstimator::estimate(const std::vector<FeatureContour>& c
   if (!ids.empty()) nres += fit(rules, meas, ids, &ss);
   apply_ties(&c);
   out.values = c;
+  last_values_ = c;
   out.rms_residual = nres ? std::sqrt(ss / nres) : 0;
   return out;
 }

@@ -270,6 +270,7 @@ class RuleEstimator {
   Matrix2X hair_rest_;
   Index hair_contour_ = -1;
   HeadPose head_;
+  std::vector<Real> last_values_;  // the previous frame's estimate (for the head frame)
   bool calibrated_ = false;
 };
 
