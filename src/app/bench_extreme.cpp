@@ -136,8 +136,8 @@ std::string run_extreme_cases(const ExtremeOptions& opt) {
      << "| case | integrator | dt | outcome | steps | simulated time | wall (s) | state |\n"
      << "|---|---|---:|---|---:|---:|---:|---|\n";
   const Real max_time_explicit = opt.quick ? 40 : 400;
-  const Real max_time_implicit = opt.quick ? 20 : 200;
-  const Real max_time_face_implicit = opt.quick ? 2 : 40;  // a CG solve per step on the face: 50-100x dearer
+  const Real max_time_implicit = opt.quick ? 20 : 400;
+  const Real max_time_face_implicit = opt.quick ? 2 : 150;  // a CG solve per step on the face: 50-100x dearer
   std::vector<std::pair<Case, std::vector<std::pair<Integrator, Real>>>> cases;
 
   {  // 1. every muscle at full contraction, the jaw fully open (the default face)
