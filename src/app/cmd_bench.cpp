@@ -159,7 +159,10 @@ Runner add_bench(CLI::App& app) {
     std::vector<char*> argv_b{const_cast<char*>("physface-bench"), min_time.data()};
     int argc_b = static_cast<int>(argv_b.size());
     benchmark::Initialize(&argc_b, argv_b.data());
-    benchmark::RunSpecifiedBenchmarks();
+    // an explicit reporter: Google Benchmark 1.7's default one crashes on a second run in the same
+    // process (`--suite all` runs the analysis benchmarks first)
+    benchmark::ConsoleReporter reporter;
+    benchmark::RunSpecifiedBenchmarks(&reporter);
     benchmark::ClearRegisteredBenchmarks();
     std::ostringstream md;
     md << "| scene | springs | method | RK2 steps/s | ns per spring evaluation | speed vs plain reference |\n"

@@ -86,6 +86,15 @@ TEST(BenchSuites, ExtremeQuickTabulatesEveryCaseWithoutNaN) {
   EXPECT_NE(md.find("watchdog stop"), std::string::npos) << md;
 }
 
+TEST(BenchSuites, AllQuickRunsEverySuiteInOneProcessAndWritesEveryFile) {
+  const std::string dir = fresh_dir("all");
+  const CliRun r = run("bench --suite all --quick --no-render --scenes lattice -o " + dir);
+  ASSERT_EQ(r.code, 0) << r.output;
+  for (const char* f : {"work_precision.csv", "stability.csv", "extreme.csv", "scaling.csv", "peers.csv", "precision.csv",
+                        "results.md", "results.json"})
+    EXPECT_TRUE(fs::exists(dir + "/" + f)) << f;
+}
+
 TEST(BenchSuites, UnknownSuiteIsAUsageErrorOnOneLine) {
   const CliRun r = run("bench --suite fastest -o " + fresh_dir("bad"));
   EXPECT_EQ(r.code, 2) << r.output;
