@@ -39,8 +39,13 @@ fs::path directory_of(const fs::path& path) {
 // a name no other writer in this process or another one uses at the same time
 fs::path temporary_sibling(const fs::path& path) {
   static std::atomic<unsigned> counter{0};
-  const std::string name = "." + path.filename().string() + ".tmp-" + std::to_string(::getpid()) + "-" +
-                           std::to_string(counter.fetch_add(1));
+  // appended piece by piece: `"." + std::string&&` trips a false -Wrestrict in GCC 12's libstdc++
+  std::string name = ".";
+  name += path.filename().string();
+  name += ".tmp-";
+  name += std::to_string(::getpid());
+  name += '-';
+  name += std::to_string(counter.fetch_add(1));
   return directory_of(path) / name;
 }
 
