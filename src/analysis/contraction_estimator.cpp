@@ -354,6 +354,24 @@ bool EstimatorOptions::is_valid(std::string* why) const {
   return true;
 }
 
+namespace {
+
+// What both estimators do first on frame 0: check the response and the options, and register the
+// model's outlines to the tracked contours when asked.
+Status start_calibration(const EstimatorOptions& options, const std::vector<FeatureContour>& contours,
+                         FeatureResponse* response, Similarity2* registration) {
+  std::string why;
+  if (!response->is_valid(&why)) return Status::error("model response: " + why);
+  if (!options.is_valid(&why)) return Status::error("estimator options: " + why);
+  if (options.register_first_frame) {
+    *registration = register_similarity(*response, contours, options.max_match_distance);
+    *response = registered(*response, *registration);
+  }
+  return Status::success();
+}
+
+}  // namespace
+
 // ---------------------------------------------------------------- model-based estimator
 
 ModelEstimator::ModelEstimator(const FeatureResponse& response, const EstimatorOptions& options)
@@ -362,13 +380,7 @@ ModelEstimator::ModelEstimator(const FeatureResponse& response, const EstimatorO
 }
 
 Status ModelEstimator::calibrate(const std::vector<FeatureContour>& contours) {
-  std::string why;
-  if (!response_.is_valid(&why)) return Status::error("model response: " + why);
-  if (!options_.is_valid(&why)) return Status::error("estimator options: " + why);
-  if (options_.register_first_frame) {
-    registration_ = register_similarity(response_, contours, options_.max_match_distance);
-    response_ = registered(response_, registration_);
-  }
+  if (Status s = start_calibration(options_, contours, &response_, &registration_); !s) return s;
   offset_.clear();
   weight_.clear();
   tracked_names_.clear();
@@ -843,13 +855,7 @@ Eigen::Vector2d RuleEstimator::model_shift(const Rule& r, const std::vector<Real
 }
 
 Status RuleEstimator::calibrate(const std::vector<FeatureContour>& contours) {
-  std::string why;
-  if (!response_.is_valid(&why)) return Status::error("model response: " + why);
-  if (!options_.is_valid(&why)) return Status::error("estimator options: " + why);
-  if (options_.register_first_frame) {
-    registration_ = register_similarity(response_, contours, options_.max_match_distance);
-    response_ = registered(response_, registration_);
-  }
+  if (Status s = start_calibration(options_, contours, &response_, &registration_); !s) return s;
   midline_x_ = response_.head_centre.x();
   for (Rule& r : rules_) {
     if (Status s = make_patch(&r, contours); !s) return s;

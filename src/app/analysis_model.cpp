@@ -1,6 +1,7 @@
 // The model's side of the analysis: L-BFGS static equilibria, make-up, projection, the painted
 // renderer, synthetic frames and the feature response table.
 #include "app/analysis_model.h"
+#include "app/face_view.h"
 
 #include <algorithm>
 #include <chrono>
@@ -190,15 +191,7 @@ AnalysisRenderer::AnalysisRenderer(const World& w, const Makeup* mk, const Analy
     : world_(w), makeup_(mk), view_(v) {
   options_ = default_render_options();
   options_.supersample = supersample;
-  if (w.model.n_surface == 468 && w.scene.kind == SceneKind::face && w.scene.refine == 0) {
-    Status s;
-    decor_ = make_face_decor(w.model.surface.vertices, mediapipe_face_feature_ids(), &s);
-    has_decor_ = s.ok;
-    if (has_decor_ && w.model.has_jaw) {
-      decor_.jaw_pivot = w.model.jaw_pivot;
-      decor_.jaw_axis = w.model.jaw_axis;
-    }
-  }
+  has_decor_ = default_face_decor(w, &decor_);
   Status s;
   renderer_ = Renderer::create("osmesa", &s);
   if (!renderer_) throw UsageError{"cannot start off-screen rendering: " + s.message};

@@ -25,6 +25,18 @@ void parse_size(const std::string& text, int* w, int* h) {
   *h = b;
 }
 
+bool default_face_decor(const World& world, FaceDecor* out) {
+  if (world.model.n_surface != 468 || world.scene.kind != SceneKind::face || world.scene.refine != 0) return false;
+  Status s;
+  *out = make_face_decor(world.model.surface.vertices, mediapipe_face_feature_ids(), &s);
+  if (!s.ok) return false;
+  if (world.model.has_jaw) {
+    out->jaw_pivot = world.model.jaw_pivot;
+    out->jaw_axis = world.model.jaw_axis;
+  }
+  return true;
+}
+
 FaceView::FaceView(const World& world, const ViewArgs& args) : world_(world) {
   debug_ = parse_debug_view(args.debug);
   options_ = default_render_options();
@@ -36,15 +48,7 @@ FaceView::FaceView(const World& world, const ViewArgs& args) : world_(world) {
   bounding_centre_and_size(world.model.surface.vertices, &centre_, &size_);
   if (Status s = set_view(args.view); !s) throw UsageError{s.message};
   // eyes and teeth need the default face's landmarks
-  if (world.model.n_surface == 468 && world.scene.kind == SceneKind::face && world.scene.refine == 0) {
-    Status s;
-    decor_ = make_face_decor(world.model.surface.vertices, mediapipe_face_feature_ids(), &s);
-    has_decor_ = s.ok;
-    if (has_decor_ && world.model.has_jaw) {
-      decor_.jaw_pivot = world.model.jaw_pivot;
-      decor_.jaw_axis = world.model.jaw_axis;
-    }
-  }
+  has_decor_ = default_face_decor(world, &decor_);
   Status s;
   renderer_ = Renderer::create("osmesa", &s);
   if (!renderer_) throw UsageError{"cannot start off-screen rendering: " + s.message};

@@ -20,6 +20,10 @@ struct ViewArgs {
 };
 
 /// Draws a state of `world`; created once per process (the GL context lives in the Renderer).
+/// The eyes, teeth and mouth cavity of the default face (the 468-vertex MediaPipe mesh, unrefined),
+/// with the lower teeth on the jaw hinge; false for any other model.
+bool default_face_decor(const World& world, FaceDecor* out);
+
 class FaceView {
  public:
   /// Throws UsageError on a bad view, size or debug name, or when OSMesa cannot start.

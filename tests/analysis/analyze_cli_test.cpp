@@ -2,6 +2,8 @@
 // tracked by snakes and inverted by both estimators; outputs; bad input.
 #include <gtest/gtest.h>
 
+#include "support/cli.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -21,20 +23,8 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-struct Out {
-  int code = -1;
-  std::string text;
-};
-
-Out sh(const std::string& args) {
-  Out r;
-  FILE* p = popen((std::string(PHYSFACE_BINARY) + " " + args + " 2>&1").c_str(), "r");
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), buf.size(), p)) r.text += buf.data();
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using Out = physface::test::CliRun;
+constexpr auto sh = physface::test::run_physface;
 
 std::string dir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / "physface_analyze_cli_test" / name;
@@ -66,11 +56,11 @@ void check_expression(const std::string& expression) {
   const std::string d = dir("accuracy_" + expression);
   const std::string seq = d + "/seq", out = d + "/out";
   Out s = sh("synth-video --expression " + expression + " --frames 16 --noise 5 --head-translation 5 -o " + seq);
-  ASSERT_EQ(s.code, 0) << s.text;
+  ASSERT_EQ(s.code, 0) << s.output;
   ASSERT_TRUE(fs::exists(seq + "/truth.csv"));
   ASSERT_EQ(count_lines(seq + "/truth.csv"), 17);
   Out a = sh("analyze " + seq + " --auto-init --no-panels -o " + out);
-  ASSERT_EQ(a.code, 0) << a.text;
+  ASSERT_EQ(a.code, 0) << a.output;
   const json summary = read_json(out + "/summary.json");
   EXPECT_EQ(summary["frames"], 16);
   EXPECT_EQ(summary["unconverged_frames"], 0);
@@ -147,7 +137,7 @@ TEST(AnalyzeCli, WritesContoursTablesPanelsAndVideo) {
   EXPECT_EQ(f0.rows, 256);
   // the JSON start contours (as a user would edit them) instead of --auto-init
   Out a = sh("analyze " + seq + " --contours " + seq + "/initial_contours.json -o " + out);
-  ASSERT_EQ(a.code, 0) << a.text;
+  ASSERT_EQ(a.code, 0) << a.output;
   for (const char* f : {"contours.json", "contractions_model.csv", "contractions_rules.csv", "summary.json", "accuracy.csv",
                         "panels/panel_000000.png", "panels/panel_000005.png", "panels.mp4"})
     EXPECT_TRUE(fs::exists(out + "/" + f)) << f;
@@ -169,7 +159,7 @@ TEST(AnalyzeCli, ReadsAVideoFile) {
   ASSERT_EQ(sh("synth-video --expression surprise --frames 9 --video -o " + seq).code, 0);
   ASSERT_TRUE(fs::exists(seq + "/video.mp4"));
   Out a = sh("analyze " + seq + "/video.mp4 --contours " + seq + "/initial_contours.json --no-panels -o " + out);
-  ASSERT_EQ(a.code, 0) << a.text;
+  ASSERT_EQ(a.code, 0) << a.output;
   const json summary = read_json(out + "/summary.json");
   EXPECT_EQ(summary["frames"], 9);
   // the brows go up in surprise: the model estimate of the frontalis grows (the codec's losses aside)
@@ -249,9 +239,9 @@ TEST(AnalyzeCli, FootageStartsFromTheFaceDetector) {
     ASSERT_TRUE(cv::imwrite(foot + name, placed));
   }
   Out a = sh("analyze " + foot + " --auto-init --no-panels -o " + out);
-  ASSERT_EQ(a.code, 0) << a.text;
-  EXPECT_NE(a.text.find("face found"), std::string::npos) << a.text;
-  EXPECT_NE(a.text.find("aligned to the frame"), std::string::npos) << a.text;
+  ASSERT_EQ(a.code, 0) << a.output;
+  EXPECT_NE(a.output.find("face found"), std::string::npos) << a.output;
+  EXPECT_NE(a.output.find("aligned to the frame"), std::string::npos) << a.output;
   const json summary = read_json(out + "/summary.json");
   EXPECT_EQ(summary["unconverged_frames"], 0);
   for (const char* m : {"zygomatic_major_right", "zygomatic_major_left"})
@@ -265,17 +255,17 @@ TEST(AnalyzeCli, FootageWithoutAFaceIsRefused) {
   for (int k = 0; k < 2; ++k)
     cv::imwrite(d + "/frames/f" + std::to_string(k) + ".png", cv::Mat(128, 128, CV_8UC1, cv::Scalar(90)));
   Out r = sh("analyze " + d + "/frames --auto-init -o " + d + "/out");
-  EXPECT_EQ(r.code, 2) << r.text;
-  EXPECT_NE(r.text.find("no face"), std::string::npos) << r.text;
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find("no face"), std::string::npos) << r.output;
   EXPECT_FALSE(fs::exists(d + "/out"));
 }
 
 // Bad input: one line naming the file and the problem, exit 2, no output directory.
 void expect_refused(const std::string& args, const std::string& out, const std::string& needle) {
   Out r = sh(args);
-  EXPECT_EQ(r.code, 2) << args << "\n" << r.text;
-  EXPECT_NE(r.text.find(needle), std::string::npos) << "expected '" << needle << "' in: " << r.text;
-  EXPECT_LE(std::count(r.text.begin(), r.text.end(), '\n'), 1) << r.text;
+  EXPECT_EQ(r.code, 2) << args << "\n" << r.output;
+  EXPECT_NE(r.output.find(needle), std::string::npos) << "expected '" << needle << "' in: " << r.output;
+  EXPECT_LE(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
   EXPECT_FALSE(fs::exists(out)) << out;
 }
 

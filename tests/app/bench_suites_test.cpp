@@ -2,6 +2,8 @@
 // threshold (the figures belong in docs/benchmarks.md, measured by the bench itself).
 #include <gtest/gtest.h>
 
+#include "support/cli.h"
+
 #include <algorithm>
 #include <array>
 #include <cstdio>
@@ -13,21 +15,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int code = -1;
-  std::string output;  // stdout + stderr
-};
-
-CliRun run(const std::string& args) {
-  const std::string cmd = std::string(PHYSFACE_BINARY) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), buf.size(), p)) r.output += buf.data();
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using physface::test::CliRun;
+constexpr auto run = physface::test::run_physface;
 
 std::string fresh_dir(const std::string& name) {
   const fs::path dir = fs::temp_directory_path() / "physface_bench_suites_test" / name;

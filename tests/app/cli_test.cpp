@@ -1,6 +1,8 @@
 // The command line as a user runs it: goldens, exit codes, messages, no partial output.
 #include <gtest/gtest.h>
 
+#include "support/cli.h"
+
 #include <array>
 #include <cstdio>
 #include <filesystem>
@@ -11,21 +13,8 @@ namespace {
 
 namespace fs = std::filesystem;
 
-struct CliRun {
-  int code = -1;
-  std::string output;  // stdout + stderr
-};
-
-CliRun run(const std::string& args) {
-  const std::string cmd = std::string(PHYSFACE_BINARY) + " " + args + " 2>&1";
-  CliRun r;
-  FILE* p = popen(cmd.c_str(), "r");
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), buf.size(), p)) r.output += buf.data();
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using physface::test::CliRun;
+constexpr auto run = physface::test::run_physface;
 
 std::string tmp(const std::string& name) {
   const fs::path dir = fs::temp_directory_path() / "physface_cli_test";

@@ -4,6 +4,8 @@
 // garbage on the terminal, and the desktop window under Xvfb.
 #include <gtest/gtest.h>
 
+#include "support/cli.h"
+
 #include <array>
 #include <cstdio>
 #include <cstdlib>
@@ -30,21 +32,8 @@ using namespace physface;
 // ---------------------------------------------------------------------------------------------
 // helpers
 
-struct CliRun {
-  int code = -1;
-  std::string output;  // stdout + stderr
-};
-
-CliRun run_shell(const std::string& cmd) {
-  CliRun r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return r;
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), buf.size(), p)) r.output += buf.data();
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using physface::test::CliRun;
+using physface::test::run_shell;
 
 CliRun run(const std::string& args) { return run_shell(std::string(PHYSFACE_BINARY) + " " + args); }
 

@@ -1,6 +1,8 @@
 // Stills, batches, animations and the demo from the command line.
 #include <gtest/gtest.h>
 
+#include "support/cli.h"
+
 #include <array>
 #include <cmath>
 #include <cstdio>
@@ -15,20 +17,8 @@ namespace {
 namespace fs = std::filesystem;
 using physface::Image;
 
-struct Out {
-  int code = -1;
-  std::string text;
-};
-
-Out sh(const std::string& args) {
-  Out r;
-  FILE* p = popen((std::string(PHYSFACE_BINARY) + " " + args + " 2>&1").c_str(), "r");
-  std::array<char, 4096> buf{};
-  while (fgets(buf.data(), buf.size(), p)) r.text += buf.data();
-  const int status = pclose(p);
-  r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  return r;
-}
+using Out = physface::test::CliRun;
+constexpr auto sh = physface::test::run_physface;
 
 std::string dir(const std::string& name) {
   const fs::path d = fs::temp_directory_path() / "physface_render_cli_test" / name;
@@ -61,7 +51,7 @@ TEST(RenderCli, GoldenStillsMatchByPsnr) {
                         Case{"--expression happiness --view oblique", "still_happiness_oblique.png"}}) {
     const std::string out = d + "/" + c.golden;
     const Out r = sh("render " + c.args + " --size 256x256 -o " + out);
-    ASSERT_EQ(r.code, 0) << r.text;
+    ASSERT_EQ(r.code, 0) << r.output;
     const double p = physface::psnr(load(out), load(std::string(PHYSFACE_GOLDEN_DIR) + "/" + c.golden));
     EXPECT_GE(p, kGoldenPsnr) << c.golden;
   }
@@ -122,9 +112,9 @@ TEST(RenderCli, BadInputGetsOneLineExitTwoAndNoPng) {
                         Case{"batch " + d + "/missing.toml -o " + d, "missing.toml"},
                         Case{"batch " + d + "/broken.toml -o /nonexistent_dir", "/nonexistent_dir"}}) {
     const Out r = sh(c.args);
-    EXPECT_EQ(r.code, 2) << c.args << "\n" << r.text;
-    EXPECT_NE(r.text.find(c.mention), std::string::npos) << c.args << "\n" << r.text;
-    EXPECT_EQ(std::count(r.text.begin(), r.text.end(), '\n'), 1) << r.text;
+    EXPECT_EQ(r.code, 2) << c.args << "\n" << r.output;
+    EXPECT_NE(r.output.find(c.mention), std::string::npos) << c.args << "\n" << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;
   }
   for (const auto& e : fs::directory_iterator(d)) EXPECT_NE(e.path().extension(), ".png") << e.path();
 }
@@ -133,7 +123,7 @@ TEST(RenderCli, DebugViewsDraw) {
   const std::string d = dir("debug");
   for (const char* v : {"wireframe", "layers", "muscles", "strain"}) {
     const Out r = sh(std::string("render --au 12 --size 128x128 --debug ") + v + " -o " + d + "/" + v + ".png");
-    EXPECT_EQ(r.code, 0) << v << r.text;
+    EXPECT_EQ(r.code, 0) << v << r.output;
   }
   // each debug view differs from the others
   EXPECT_NE(bytes(d + "/wireframe.png"), bytes(d + "/layers.png"));
@@ -144,28 +134,28 @@ TEST(AnimateCli, WritesAFrameEveryNStepsAndMeshesWithoutGl) {
   const std::string d = dir("anim");
   std::ofstream(d + "/s.toml") << "[script]\nduration = 0.4\nframe_every = 5\n[[event]]\nau = 12\nstart = 0.0\napex = 0.2\n";
   const Out r = sh("animate --script " + d + "/s.toml --size 96x96 --meshes -o " + d + "/out");
-  ASSERT_EQ(r.code, 0) << r.text;
+  ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(fs::exists(d + "/out/frame_000004.png"));  // 20 steps / 5 + the first frame
   EXPECT_TRUE(fs::exists(d + "/out/frame_000004.obj"));
   EXPECT_FALSE(fs::exists(d + "/out/frame_000005.png"));
   const Out m = sh("animate --script " + d + "/s.toml --no-render -o " + d + "/meshes");
-  ASSERT_EQ(m.code, 0) << m.text;
+  ASSERT_EQ(m.code, 0) << m.output;
   EXPECT_TRUE(fs::exists(d + "/meshes/frame_000004.obj"));
   EXPECT_FALSE(fs::exists(d + "/meshes/frame_000000.png"));
   std::ofstream(d + "/bad.toml") << "[script]\nduration = 1.0\n[[event]]\nmuscle = \"no_such\"\n";
   const Out b = sh("animate --script " + d + "/bad.toml -o " + d + "/x");
   EXPECT_EQ(b.code, 2);
-  EXPECT_NE(b.text.find("bad.toml:3"), std::string::npos) << b.text;
+  EXPECT_NE(b.output.find("bad.toml:3"), std::string::npos) << b.output;
 }
 
 TEST(DemoCli, WritesTheNineStillsAndTheContactSheet) {
   const std::string d = dir("demo");
   const Out r = sh("demo --size 160x160 -o " + d);
-  ASSERT_EQ(r.code, 0) << r.text;
+  ASSERT_EQ(r.code, 0) << r.output;
   for (const char* f : {"relaxed_oblique", "relaxed_frontal", "jaw_rotated", "happiness", "sadness", "surprise", "anger",
                         "fear", "disgust", "contact_sheet"})
     EXPECT_TRUE(fs::exists(d + "/" + f + ".png")) << f;
-  EXPECT_NE(r.text.find("demo finished in"), std::string::npos);
+  EXPECT_NE(r.output.find("demo finished in"), std::string::npos);
 }
 
 }  // namespace
