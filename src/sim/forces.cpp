@@ -266,24 +266,25 @@ ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std:
           return std::array<Index, 7>{t[0], t[1], t[2], t[3], p[3], p[4], p[5]};
         },
         8, 32);
+    constexpr Index B = ForceLayout::kBlock, R = ForceLayout::kCellRows;
     const Index slots = L.cell_slots = padded(n);
     L.cell_o.assign(static_cast<std::size_t>(7 * slots), sink);
-    L.cell_spring.assign(static_cast<std::size_t>(36 * slots), 0.0);
-    L.cell_tet_scale.assign(slots, 0.0), L.cell_tet_rest6.assign(slots, 0.0);
-    L.cell_prism_scale.assign(slots, 0.0), L.cell_prism_rest6.assign(slots, 0.0);
+    L.cell_param.assign(static_cast<std::size_t>(R * slots), 0.0);
     for (Index q = 0; q < n; ++q) {
       const Cell& c = cells[order[q]];
       const VolumeElement &t = m.volumes[c.tet], &p = m.volumes[c.prism];
       const Index nodes[7] = {t.node[0], t.node[1], t.node[2], t.node[3], p.node[3], p.node[4], p.node[5]};
-      for (int a = 0; a < 7; ++a) L.cell_o[a * slots + q] = off(nodes[a]);
+      std::uint32_t* o = &L.cell_o[q / B * 7 * B + q % B];
+      Real* row = &L.cell_param[q / B * R * B + q % B];  // row r at row[r * B]
+      for (int a = 0; a < 7; ++a) o[a * B] = off(nodes[a]);
       for (int k = 0; k < 9; ++k) {
         const Index sk = c.spring[k];
         if (sk < 0) continue;  // inert: rest = alpha = beta = knee = 0 gives no force
         const Real params[4] = {m.spring_rest[sk], m.spring_alpha[sk], m.spring_beta[sk], m.spring_knee[sk]};
-        for (int j = 0; j < 4; ++j) L.cell_spring[(4 * k + j) * slots + q] = params[j];
+        for (int j = 0; j < 4; ++j) row[(4 * k + j) * B] = params[j];
       }
-      element_terms(t, &L.cell_tet_scale[q], &L.cell_tet_rest6[q]);
-      element_terms(p, &L.cell_prism_scale[q], &L.cell_prism_rest6[q]);
+      element_terms(t, &row[36 * B], &row[37 * B]);
+      element_terms(p, &row[38 * B], &row[39 * B]);
     }
   }
 
@@ -489,6 +490,7 @@ inline P fmsub(P a, P b, P c) { return a * b - c; }
 inline P fnmadd(P a, P b, P c) { return c - a * b; }
 inline P max(P a, P b) { return std::max(a, b); }
 inline P select_pos(P c, P a, P b) { return c > 0 ? a : b; }
+inline P rsqrt(P a) { return 1.0 / std::sqrt(a); }
 struct V3 {
   P x, y, z;
 };
@@ -575,6 +577,40 @@ void accel_out(const Real* __restrict inv_m, const Real* __restrict gamma, Real*
   std::fill(f4, f4 + 4 * n, 0.0);
 }
 
+// The RK2 midpoint updates fused into the output passes (see detail::rk2_midpoint_fused), the
+// force being f4 (+ f4b, the second half's accumulator of a partitioned model, when not null):
+// first half  a0 = w (f - gamma v), x1 = x + hh v into x4 (the next evaluation's input), v1 = v + hh a0;
+// second half a1 = w (f - gamma v1), x += h v1, v += h a1. f4 and f4b are left all zero.
+void rk2_first(const Real* __restrict inv_m, const Real* __restrict gamma, Real* __restrict f4, Real* __restrict f4b,
+               const Real* __restrict x, const Real* __restrict v, Real* __restrict x4, Real* __restrict v1, Real hh,
+               Index n) {
+  for (Index k = 0; k < n; ++k) {
+    for (int c = 0; c < 3; ++c) {
+      const Index i = 3 * k + c;
+      const Real f = f4b ? f4[4 * k + c] + f4b[4 * k + c] : f4[4 * k + c];
+      const Real a = inv_m[k] * (f - gamma[k] * v[i]);
+      x4[4 * k + c] = x[i] + hh * v[i];
+      v1[i] = v[i] + hh * a;
+    }
+    x4[4 * k + 3] = 0;
+  }
+  std::fill(f4, f4 + 4 * n, 0.0);
+  if (f4b) std::fill(f4b, f4b + 4 * n, 0.0);
+}
+void rk2_second(const Real* __restrict inv_m, const Real* __restrict gamma, Real* __restrict f4, Real* __restrict f4b,
+                const Real* __restrict v1, Real* __restrict x, Real* __restrict v, Real h, Index n) {
+  for (Index k = 0; k < n; ++k)
+    for (int c = 0; c < 3; ++c) {
+      const Index i = 3 * k + c;
+      const Real f = f4b ? f4[4 * k + c] + f4b[4 * k + c] : f4[4 * k + c];
+      const Real a = inv_m[k] * (f - gamma[k] * v1[i]);
+      x[i] += h * v1[i];
+      v[i] += h * a;
+    }
+  std::fill(f4, f4 + 4 * n, 0.0);
+  if (f4b) std::fill(f4b, f4b + 4 * n, 0.0);
+}
+
 }  // namespace k_scalar
 
 // ---------------------------------------------------------------- AVX2 + FMA, 4 doubles per pack
@@ -598,6 +634,7 @@ inline P fmsub(P a, P b, P c) { return _mm256_fmsub_pd(a.v, b.v, c.v); }
 inline P fnmadd(P a, P b, P c) { return _mm256_fnmadd_pd(a.v, b.v, c.v); }
 inline P operator/(P a, P b) { return _mm256_div_pd(a.v, b.v); }
 inline P sqrt(P a) { return _mm256_sqrt_pd(a.v); }
+inline P rsqrt(P a) { return _mm256_div_pd(_mm256_set1_pd(1.0), _mm256_sqrt_pd(a.v)); }
 inline P max(P a, P b) { return _mm256_max_pd(a.v, b.v); }
 inline P select_pos(P c, P a, P b) {
   return _mm256_blendv_pd(b.v, a.v, _mm256_cmp_pd(c.v, _mm256_setzero_pd(), _CMP_GT_OQ));
@@ -804,6 +841,79 @@ void accel_out(const Real* __restrict inv_m, const Real* __restrict gamma, Real*
   std::fill(f4 + 4 * tail, f4 + 4 * n, 0.0);  // the tail nodes (the caller clears the sinks)
 }
 
+// twelve xyz-interleaved doubles -> four AoS4 nodes (the inverse of aos4_to_xyz)
+PHYSFACE_KERNEL_INLINE void xyz_to_aos4(const __m256d* i, Real* __restrict x4) {
+  const __m256d zero = _mm256_setzero_pd();
+  _mm256_store_pd(x4, _mm256_blend_pd(i[0], zero, 8));                                                  // x0 y0 z0
+  _mm256_store_pd(x4 + 4, _mm256_blend_pd(_mm256_permute4x64_pd(_mm256_permute2f128_pd(i[0], i[1], 0x21), 0xF9),
+                                          zero, 8));                                                    // x1 y1 z1
+  _mm256_store_pd(x4 + 8, _mm256_blend_pd(_mm256_permute2f128_pd(i[1], i[2], 0x21), zero, 8));          // x2 y2 z2
+  _mm256_store_pd(x4 + 12, _mm256_blend_pd(_mm256_permute4x64_pd(i[2], 0xF9), zero, 8));                // x3 y3 z3
+}
+
+// per-node inverse mass or damping spread over the twelve coordinates of four nodes
+PHYSFACE_KERNEL_INLINE void spread4(const Real* p, __m256d* o) {
+  const __m256d w = _mm256_loadu_pd(p);
+  o[0] = _mm256_permute4x64_pd(w, 0x40), o[1] = _mm256_permute4x64_pd(w, 0xA5), o[2] = _mm256_permute4x64_pd(w, 0xFE);
+}
+
+// four AoS4 nodes of f4 (+ f4b) as twelve xyz-interleaved doubles; both left zero
+PHYSFACE_KERNEL_INLINE void take4(Real* __restrict f4, Real* __restrict f4b, __m256d* o) {
+  if (!f4b) return take4(f4, o);
+  __m256d v[4];
+  const __m256d zero = _mm256_setzero_pd();
+  for (int k = 0; k < 4; ++k) {
+    v[k] = _mm256_add_pd(_mm256_load_pd(f4 + 4 * k), _mm256_load_pd(f4b + 4 * k));
+    _mm256_store_pd(f4 + 4 * k, zero);
+    _mm256_store_pd(f4b + 4 * k, zero);
+  }
+  aos4_to_xyz(v[0], v[1], v[2], v[3], o);
+}
+
+// the same arithmetic as k_scalar::rk2_first / rk2_second, four nodes at a time
+void rk2_first(const Real* __restrict inv_m, const Real* __restrict gamma, Real* __restrict f4, Real* __restrict f4b,
+               const Real* __restrict x, const Real* __restrict v, Real* __restrict x4, Real* __restrict v1, Real hh,
+               Index n) {
+  const __m256d hv = _mm256_set1_pd(hh);
+  Index k = 0;
+  for (; k + 4 <= n; k += 4) {
+    __m256d o[3], ws[3], gs[3], x1[3];
+    take4(f4 + 4 * k, f4b ? f4b + 4 * k : nullptr, o);
+    spread4(inv_m + k, ws);
+    spread4(gamma + k, gs);
+    for (int c = 0; c < 3; ++c) {
+      const Index i = 3 * k + 4 * c;
+      const __m256d vel = _mm256_loadu_pd(v + i);
+      const __m256d a = _mm256_mul_pd(ws[c], _mm256_sub_pd(o[c], _mm256_mul_pd(gs[c], vel)));
+      x1[c] = _mm256_add_pd(_mm256_loadu_pd(x + i), _mm256_mul_pd(hv, vel));
+      _mm256_storeu_pd(v1 + i, _mm256_add_pd(vel, _mm256_mul_pd(hv, a)));
+    }
+    xyz_to_aos4(x1, x4 + 4 * k);
+  }
+  k_scalar::rk2_first(inv_m + k, gamma + k, f4 + 4 * k, f4b ? f4b + 4 * k : nullptr, x + 3 * k, v + 3 * k, x4 + 4 * k,
+                      v1 + 3 * k, hh, n - k);
+}
+void rk2_second(const Real* __restrict inv_m, const Real* __restrict gamma, Real* __restrict f4, Real* __restrict f4b,
+                const Real* __restrict v1, Real* __restrict x, Real* __restrict v, Real h, Index n) {
+  const __m256d hv = _mm256_set1_pd(h);
+  Index k = 0;
+  for (; k + 4 <= n; k += 4) {
+    __m256d o[3], ws[3], gs[3];
+    take4(f4 + 4 * k, f4b ? f4b + 4 * k : nullptr, o);
+    spread4(inv_m + k, ws);
+    spread4(gamma + k, gs);
+    for (int c = 0; c < 3; ++c) {
+      const Index i = 3 * k + 4 * c;
+      const __m256d vel = _mm256_loadu_pd(v1 + i);
+      const __m256d a = _mm256_mul_pd(ws[c], _mm256_sub_pd(o[c], _mm256_mul_pd(gs[c], vel)));
+      _mm256_storeu_pd(x + i, _mm256_add_pd(_mm256_loadu_pd(x + i), _mm256_mul_pd(hv, vel)));
+      _mm256_storeu_pd(v + i, _mm256_add_pd(_mm256_loadu_pd(v + i), _mm256_mul_pd(hv, a)));
+    }
+  }
+  k_scalar::rk2_second(inv_m + k, gamma + k, f4 + 4 * k, f4b ? f4b + 4 * k : nullptr, v1 + 3 * k, x + 3 * k,
+                       v + 3 * k, h, n - k);
+}
+
 }  // namespace k_avx2
 #pragma GCC pop_options
 
@@ -828,6 +938,15 @@ inline P fmsub(P a, P b, P c) { return _mm512_fmsub_pd(a.v, b.v, c.v); }
 inline P fnmadd(P a, P b, P c) { return _mm512_fnmadd_pd(a.v, b.v, c.v); }
 inline P operator/(P a, P b) { return _mm512_div_pd(a.v, b.v); }
 inline P sqrt(P a) { return _mm512_sqrt_pd(a.v); }
+// 14-bit estimate and two Newton steps y (3/2 - x y^2 / 2): relative error ~1e-16, and about a
+// third of the cost of the square root and division it replaces (both unpipelined on this core)
+inline P rsqrt(P a) {
+  const __m512d half_a = _mm512_mul_pd(_mm512_set1_pd(0.5), a.v), three_halves = _mm512_set1_pd(1.5);
+  __m512d y = _mm512_rsqrt14_pd(a.v);
+  y = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(half_a, y), y, three_halves));
+  y = _mm512_mul_pd(y, _mm512_fnmadd_pd(_mm512_mul_pd(half_a, y), y, three_halves));
+  return y;
+}
 inline P max(P a, P b) { return _mm512_max_pd(a.v, b.v); }
 inline P select_pos(P c, P a, P b) {
   return _mm512_mask_blend_pd(_mm512_cmp_pd_mask(c.v, _mm512_setzero_pd(), _CMP_GT_OQ), b.v, a.v);
@@ -890,14 +1009,8 @@ PHYSFACE_KERNEL_INLINE SpringPack spring_pack(const ForceLayout& L, const Real* 
   for (int k = 0; k < 4; ++k)
     p.d[k] = _mm512_sub_pd(load2(x4, oj[2 * k], oj[2 * k + 1]), load2(x4, oi[2 * k], oi[2 * k + 1]));
   const V3 d = to_soa(p.d[0], p.d[1], p.d[2], p.d[3]);
-  const __m512d len = _mm512_sqrt_pd(dot(d, d).v);
-  const __m512d a = _mm512_load_pd(L.spring_alpha.data() + q), b = _mm512_load_pd(L.spring_beta.data() + q);
-  const __m512d k = _mm512_load_pd(L.spring_knee.data() + q);
-  const __m512d e = _mm512_sub_pd(len, _mm512_load_pd(L.spring_rest.data() + q)), over = _mm512_sub_pd(e, k);
-  const __m512d high = Paper ? _mm512_mul_pd(b, e) : _mm512_fmadd_pd(b, over, _mm512_mul_pd(a, k));
-  const __m512d t =
-      _mm512_mask_blend_pd(_mm512_cmp_pd_mask(over, _mm512_setzero_pd(), _CMP_GT_OQ), _mm512_mul_pd(a, e), high);
-  p.s = _mm512_div_pd(t, _mm512_max_pd(len, _mm512_set1_pd(1e-300)));
+  p.s = spring_factor<Paper>(d, load(L.spring_rest.data() + q), load(L.spring_alpha.data() + q),
+                             load(L.spring_beta.data() + q), load(L.spring_knee.data() + q)).v;
   return p;
 }
 
@@ -975,6 +1088,8 @@ struct Kernels {
   void (*drives)(const std::vector<DriveNode>&, const Real*, const Real*, Real*);
   void (*copy_out)(Real*, Real*, Index, bool);
   void (*accel_out)(const Real*, const Real*, Real*, const Real*, Real*, Real*, Index);
+  void (*rk2_first)(const Real*, const Real*, Real*, Real*, const Real*, const Real*, Real*, Real*, Real, Index);
+  void (*rk2_second)(const Real*, const Real*, Real*, Real*, const Real*, Real*, Real*, Real, Index);
 };
 
 // the same kernel set from each instruction-set namespace; the AVX-512 set reuses the AVX2 copy,
@@ -983,7 +1098,8 @@ struct Kernels {
   {ns::springs<false>, ns::springs<true>, ns::fans<false>, ns::fans<true>,                         \
    {{nullptr, ns::cell_kernel<false, 1>, ns::cell_kernel<false, 2>, ns::cell_kernel<false, 3>},    \
     {nullptr, ns::cell_kernel<true, 1>, ns::cell_kernel<true, 2>, ns::cell_kernel<true, 3>}},      \
-   ns::tet_kernel, ns::prism_kernel, io::copy_in, io::drives, io::copy_out, io::accel_out}
+   ns::tet_kernel, ns::prism_kernel, io::copy_in, io::drives, io::copy_out, io::accel_out, io::rk2_first,      \
+   io::rk2_second}
 constexpr Kernels kKernels[3] = {PHYSFACE_KERNEL_SET(k_scalar, k_scalar), PHYSFACE_KERNEL_SET(k_avx2, k_avx2),
                                  PHYSFACE_KERNEL_SET(k_avx512, k_avx2)};
 #undef PHYSFACE_KERNEL_SET
@@ -1039,7 +1155,8 @@ void run_all(const Kernels& k, const FaceModel& m, int parts, const Real* x4, Re
 // positions into x4 and gravity into f4 for nodes [lo, hi) (f4 is zero between calls)
 void start_nodes(const FaceModel& m, const Real* __restrict x, Real* __restrict x4, Real* __restrict f4, Index lo,
                  Index hi) {
-  for (Index v = lo; v < hi; ++v) {
+  if (x)
+    for (Index v = lo; v < hi; ++v) {
     x4[4 * v] = x[3 * v], x4[4 * v + 1] = x[3 * v + 1], x4[4 * v + 2] = x[3 * v + 2], x4[4 * v + 3] = 0;
   }
   if (m.has_gravity)
@@ -1049,13 +1166,12 @@ void start_nodes(const FaceModel& m, const Real* __restrict x, Real* __restrict 
     }
 }
 
-// all static forces of eq. 4 into f4 (gravity first, then springs, volumes, drives); one layout
-void static_forces_f4(const FaceModel& m, const Kernels& k, const Real* x, const Real* drive_target,
-                      ForceBuffers& b) {
+// all static forces of eq. 4 at the positions in x4 into f4 (gravity first, then springs,
+// volumes, drives); one layout
+void layout_forces_f4(const FaceModel& m, const Kernels& k, const Real* drive_target, ForceBuffers& b) {
   const Index n = m.n_nodes;
   Real* __restrict f4 = b.f4.data();
   const Real* __restrict x4 = b.x4.data();
-  k.copy_in(x, b.x4.data(), n);
   if (m.has_gravity) {
     for (Index v = 0; v < n; ++v) {
       const Real mass = m.node_mass[v];
@@ -1067,25 +1183,36 @@ void static_forces_f4(const FaceModel& m, const Kernels& k, const Real* x, const
   if (m.has_drives()) k.drives(m.drives, drive_target, x4, f4);
 }
 
-// The partitioned model (ForceLayout::parts): `n_passes` force evaluations in one parallel region,
-// pass p at positions xs[p] giving f (and as[p] = (f - gamma vs[p]) / m when as[p] != nullptr),
-// each followed by after(p, lo, hi) on the coordinates [lo, hi) of the thread's nodes (an update
-// that may compute the next pass's positions). Threads split the node loops into ranges (multiples
-// of 4 nodes, so the SIMD output passes treat every node alike), run the two halves concurrently,
-// then one thread adds the terms across the cut and the drives: three synchronisations per pass.
+// the same at positions x (copied into x4 first)
+void static_forces_f4(const FaceModel& m, const Kernels& k, const Real* x, const Real* drive_target,
+                      ForceBuffers& b) {
+  k.copy_in(x, b.x4.data(), m.n_nodes);
+  layout_forces_f4(m, k, drive_target, b);
+}
+
+// The partitioned model (ForceLayout::parts): `n_passes` force evaluations in one parallel region.
+// Pass p copies xs[p] into x4 first (a null xs[p]: x4 already holds the positions, written by the
+// previous pass's output), then out(p, f4, f4b, lo, hi) consumes the force f4 + f4b of nodes
+// [lo, hi) of the thread's range and must leave both zero there (an update that may write the
+// next pass's positions into x4). Threads split the node loops into ranges (multiples of 4 nodes,
+// so the SIMD output passes treat every node alike), run the two halves concurrently, then one
+// thread adds the terms across the cut and the drives: three synchronisations per pass.
 // The second half accumulates into its own buffer (f4_second): the halves' nodes interleave in
 // memory, and sharing f4's cache lines between the threads measured as slow as one thread (false
 // sharing). Each node's force is then (gravity + first half + cut + drives) + second half, the same
 // sums in the same order whatever the thread count, so the result does not depend on it.
-template <class After>
+template <class Out>
 void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, const Real* const* xs,
-                        const Real* const* vs, Real* const* as, const Real* drive_target, ForceBuffers& b, Real* f,
-                        const After& after) {
+                        const Real* drive_target, ForceBuffers& b, const Out& out) {
   const Index n = m.n_nodes;
   Real* f4 = b.f4.data();
   Real* f4b = b.f4_second.data();
   Real* x4 = b.x4.data();
   const auto& parts = m.force_layout.parts;
+  auto start = [&](int p) {
+    if (xs[p]) start_nodes(m, xs[p], x4, f4, 0, n);
+    else if (m.has_gravity) start_nodes(m, nullptr, nullptr, f4, 0, n);
+  };
   auto half = [&](int h) { run_layout(k, parts[h], m.spring_law, 3, x4, h == 0 ? f4 : f4b); };
   auto range = [n](int t, int nt, Index* lo, Index* hi) {
     const Index blocks = (n + 3) / 4;
@@ -1093,15 +1220,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
     *hi = std::min(n, 4 * (blocks * (t + 1) / nt));
   };
   auto finish = [&](int p, Index lo, Index hi) {
-    if (hi <= lo) return;
-    for (Index i = 4 * lo; i < 4 * hi; ++i) {
-      f4[i] += f4b[i];
-      f4b[i] = 0;
-    }
-    if (as[p]) k.accel_out(m.node_inv_mass.data() + lo, m.node_damping.data() + lo, f4 + 4 * lo, vs[p] + 3 * lo,
-                           f + 3 * lo, as[p] + 3 * lo, hi - lo);
-    else k.copy_out(f4 + 4 * lo, f + 3 * lo, hi - lo, false);
-    after(p, 3 * lo, 3 * hi);
+    if (hi > lo) out(p, f4 + 4 * lo, f4b + 4 * lo, lo, hi);
   };
   auto cut_and_drives = [&] {
     run_layout(k, parts[2], m.spring_law, 3, x4, f4);
@@ -1154,7 +1273,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
             if (spins > 64) std::this_thread::yield();
         };
         for (int p = 0; p < n_passes; ++p) {
-          start_nodes(m, xs[p], x4, f4, 0, n);
+          start(p);
           publish();  // the halves
           cut_and_drives();
           publish();  // the output pass (and `after`)
@@ -1165,8 +1284,10 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
         std::uint64_t seen = 0;
         for (;;) {
           std::uint64_t w = word.load(std::memory_order_acquire);
+          // spin (~5 ms) before sleeping: the next phase comes within microseconds, and waking a
+          // sleeping helper on this VM measured slower than doing the phase on one thread
           for (int spins = 0; (w >> 8) == seen && w != kExit; ++spins) {
-            if (spins < 64) _mm_pause();
+            if (spins < (1 << 18)) _mm_pause();
             else word.wait(w, std::memory_order_acquire);
             w = word.load(std::memory_order_acquire);
           }
@@ -1182,7 +1303,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
   }
 #endif
   for (int p = 0; p < n_passes; ++p) {
-    start_nodes(m, xs[p], x4, f4, 0, n);
+    start(p);
     half(0);
     half(1);
     cut_and_drives();
@@ -1195,9 +1316,15 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
 void partitioned_forces(const FaceModel& m, const Kernels& k, const Real* x, const Real* v, const Real* drive_target,
                         ForceBuffers& b, Real* f, Real* a) {
   const Real* xs[1] = {x};
-  const Real* vs[1] = {v};
-  Real* as[1] = {a};
-  partitioned_passes(m, k, 1, xs, vs, as, drive_target, b, f, [](int, Index, Index) {});
+  partitioned_passes(m, k, 1, xs, drive_target, b, [&](int, Real* f4, Real* f4b, Index lo, Index hi) {
+    for (Index i = 0; i < 4 * (hi - lo); ++i) {
+      f4[i] += f4b[i];
+      f4b[i] = 0;
+    }
+    if (a) k.accel_out(m.node_inv_mass.data() + lo, m.node_damping.data() + lo, f4, v + 3 * lo, f + 3 * lo, a + 3 * lo,
+                       hi - lo);
+    else k.copy_out(f4, f + 3 * lo, hi - lo, false);
+  });
 }
 
 }  // namespace
@@ -1330,27 +1457,35 @@ void eval_acceleration(const FaceModel& model, const Real* x, const Real* v, con
 
 namespace detail {
 
-bool rk2_midpoint_partitioned(const FaceModel& m, Real h, Real* x, Real* v, const Real* drive_target, Real* x1, Real* v1,
-                              Real* a0, Real* a1, Real* f, ForceBuffers& b) {
+bool rk2_midpoint_fused(const FaceModel& m, Real h, Real* x, Real* v, const Real* drive_target, Real* v1,
+                        ForceBuffers& b) {
+  if (!m.force_layout.matches(m) || !m.force_layout.parts.empty()) return false;
+  const Kernels& k = kernels();
+  fit(b, m);
+  const Real* inv_m = m.node_inv_mass.data();
+  const Real* gamma = m.node_damping.data();
+  static_forces_f4(m, k, x, drive_target, b);  // at (x, v)
+  k.rk2_first(inv_m, gamma, b.f4.data(), nullptr, x, v, b.x4.data(), v1, 0.5 * h, m.n_nodes);
+  clear_sinks(m, b.f4.data());
+  layout_forces_f4(m, k, drive_target, b);  // at the midpoint, which rk2_first left in x4
+  k.rk2_second(inv_m, gamma, b.f4.data(), nullptr, v1, x, v, h, m.n_nodes);
+  clear_sinks(m, b.f4.data());
+  return true;
+}
+
+bool rk2_midpoint_partitioned(const FaceModel& m, Real h, Real* x, Real* v, const Real* drive_target, Real* v1,
+                              ForceBuffers& b) {
   if (!m.force_layout.matches(m) || m.force_layout.parts.empty()) return false;
   const Kernels& k = kernels();
   fit(b, m);
-  const Real* xs[2] = {x, x1};
-  const Real* vs[2] = {v, v1};
-  Real* as[2] = {a0, a1};
-  const Real half = 0.5 * h;
-  partitioned_passes(m, k, 2, xs, vs, as, drive_target, b, f, [=](int pass, Index lo, Index hi) {
-    if (pass == 0) {
-      for (Index i = lo; i < hi; ++i) {
-        x1[i] = x[i] + half * v[i];
-        v1[i] = v[i] + half * a0[i];
-      }
-    } else {
-      for (Index i = lo; i < hi; ++i) {
-        x[i] += h * v1[i];
-        v[i] += h * a1[i];
-      }
-    }
+  const Real* xs[2] = {x, nullptr};  // the second pass's positions: written into x4 by the first's output
+  const Real* inv_m = m.node_inv_mass.data();
+  const Real* gamma = m.node_damping.data();
+  Real* x4 = b.x4.data();
+  partitioned_passes(m, k, 2, xs, drive_target, b, [&](int pass, Real* f4, Real* f4b, Index lo, Index hi) {
+    if (pass == 0)
+      k.rk2_first(inv_m + lo, gamma + lo, f4, f4b, x + 3 * lo, v + 3 * lo, x4 + 4 * lo, v1 + 3 * lo, 0.5 * h, hi - lo);
+    else k.rk2_second(inv_m + lo, gamma + lo, f4, f4b, v1 + 3 * lo, x + 3 * lo, v + 3 * lo, h, hi - lo);
   });
   return true;
 }

@@ -17,10 +17,17 @@ ForceIsa active_force_isa();
 ForceIsa set_force_isa(ForceIsa isa);
 const char* force_isa_name(ForceIsa isa);
 
-/// One RK2 midpoint step of a model with a partitioned layout (ForceLayout::parts) on
-/// buffers.threads threads: both force evaluations and the fused updates in one parallel region
-/// (x1, v1, a0, a1, f: 3 x n_nodes scratch). False (nothing done) for other models.
-bool rk2_midpoint_partitioned(const FaceModel& model, Real h, Real* x, Real* v, const Real* drive_target, Real* x1,
-                              Real* v1, Real* a0, Real* a1, Real* f, ForceBuffers& buffers);
+/// One RK2 midpoint step of a model with a whole (not partitioned) layout, the updates fused into
+/// the two force evaluations' output passes: the midpoint positions go straight into the AoS4
+/// input buffer and no acceleration is stored (v1: 3 x n_nodes scratch). The same arithmetic as
+/// the unfused step. False (nothing done) for other models.
+bool rk2_midpoint_fused(const FaceModel& model, Real h, Real* x, Real* v, const Real* drive_target, Real* v1,
+                        ForceBuffers& buffers);
+
+/// The same for a model with a partitioned layout (ForceLayout::parts) on buffers.threads
+/// threads: both force evaluations and the fused updates in one parallel region. False (nothing
+/// done) for other models.
+bool rk2_midpoint_partitioned(const FaceModel& model, Real h, Real* x, Real* v, const Real* drive_target, Real* v1,
+                              ForceBuffers& buffers);
 
 }  // namespace physface::detail

@@ -10,6 +10,7 @@
 //   V3 rel(x4, o, const Nodes& base) x4[o[k]] - base[k] for the W elements, transposed to SoA
 //   void scatter_add(f4, g, o)       f4[o[k]] += g[k] (W AoS4 updates, in element order)
 //   P sqrt(P), P operator/(P, P), P max(P, P), P select_pos(c, a, b)   (c > 0 ? a : b per lane)
+//   P rsqrt(P)                       1 / sqrt(x) to full double precision (x > 0)
 //   P fnmadd(a, b, c)                c - a * b
 // so the element math below is written once and compiled for AVX-512, AVX2 and plain scalar code.
 // Helpers are PHYSFACE_KERNEL_INLINE (always_inline): left to itself g++ calls the larger ones and
@@ -73,10 +74,10 @@ PHYSFACE_KERNEL_INLINE P prism_grad(const V3& P1, const V3& P2, const V3& P3, co
 // quotient still gives a zero force, as in the reference.
 template <bool Paper>
 PHYSFACE_KERNEL_INLINE P spring_factor(const V3& r, P rest, P alpha, P beta, P knee) {
-  const P len = sqrt(dot(r, r));
+  const P len2 = max(dot(r, r), P(1e-300)), inv_len = rsqrt(len2), len = len2 * inv_len;
   const P e = len - rest, over = e - knee;
   const P high = Paper ? beta * e : fmadd(beta, over, alpha * knee);
-  return select_pos(over, high, alpha * e) / max(len, P(1e-300));
+  return select_pos(over, high, alpha * e) * inv_len;
 }
 
 inline void tet_kernel(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
@@ -119,11 +120,12 @@ inline void prism_kernel(const ForceLayout& L, const Real* __restrict x4, Real* 
   }
 }
 
-// Spring of a cell from d to the node at d + r (parameters at q, q + n, ...): d feels +s r, the
+// Spring of a cell from d to the node at d + r (parameter rows at q, q + B, ...): d feels +s r, the
 // other end -s r, added into fd and fx.
 template <bool Paper>
-PHYSFACE_KERNEL_INLINE void cell_spring(const Real* __restrict q, Index n, const V3& r, V3& fd, V3& fx) {
-  const P s = spring_factor<Paper>(r, load(q), load(q + n), load(q + 2 * n), load(q + 3 * n));
+PHYSFACE_KERNEL_INLINE void cell_spring(const Real* __restrict q, const V3& r, V3& fd, V3& fx) {
+  constexpr Index B = ForceLayout::kBlock;
+  const P s = spring_factor<Paper>(r, load(q), load(q + B), load(q + 2 * B), load(q + 3 * B));
   fd = fmadd(s, r, fd);
   fx = fnmadd(s, r, fx);
 }
@@ -137,13 +139,14 @@ PHYSFACE_KERNEL_INLINE void cell_spring(const Real* __restrict q, Index n, const
 template <bool Paper, int Parts>
 inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
   constexpr bool kSprings = (Parts & 1) != 0, kVolume = (Parts & 2) != 0;
-  const Index n = L.cell_slots;
-  const std::uint32_t* o = L.cell_o.data();
-  const Real* sp = L.cell_spring.data();  // [(spring * 4 + param) * n + cell]: rest, alpha, beta, knee
-  for (Index e = 0; e < n; e += W) {
-    const std::uint32_t *oa = o + e, *ob = o + n + e, *oc = o + 2 * n + e, *od = o + 3 * n + e;
-    const std::uint32_t *o4 = o + 4 * n + e, *o5 = o + 5 * n + e, *o6 = o + 6 * n + e;
-    const Real* q = sp + e;
+  constexpr Index B = ForceLayout::kBlock, R = ForceLayout::kCellRows;
+  static_assert(B % W == 0, "a pack of W cells lies within one stored block");
+  for (Index e = 0; e < L.cell_slots; e += W) {
+    // one block of B cells: node slot s at o + s B, parameter row r at q + r B
+    const std::uint32_t* o = L.cell_o.data() + e / B * 7 * B + e % B;
+    const Real* q = L.cell_param.data() + e / B * R * B + e % B;
+    const std::uint32_t *oa = o, *ob = o + B, *oc = o + 2 * B, *od = o + 3 * B;
+    const std::uint32_t *o4 = o + 4 * B, *o5 = o + 5 * B, *o6 = o + 6 * B;
     const Nodes base = load_nodes(x4, oa);
     const V3 Rb = rel(x4, ob, base), Rc = rel(x4, oc, base), Rd = rel(x4, od, base);
     const V3 zero{P(0.0), P(0.0), P(0.0)};
@@ -151,20 +154,20 @@ inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* _
     if constexpr (kVolume) {  // tetrahedron (a, b, c, d)
       V3 gb, gc, gd;
       const P v6 = tet_grad(Rb, Rc, Rd, gb, gc, gd);
-      const P s = load(L.cell_tet_scale.data() + e) * (v6 - load(L.cell_tet_rest6.data() + e));
+      const P s = load(q + 36 * B) * (v6 - load(q + 37 * B));
       fb = s * gb, fc = s * gc, fd = s * gd;
     }
     if constexpr (kSprings) {  // d-a, d-b, d-c (a's share comes from the sum at the end)
-      const P s = spring_factor<Paper>(Rd, load(q), load(q + n), load(q + 2 * n), load(q + 3 * n));
+      const P s = spring_factor<Paper>(Rd, load(q), load(q + B), load(q + 2 * B), load(q + 3 * B));
       fd = fnmadd(s, Rd, fd);  // r = a - d = -Rd
-      cell_spring<Paper>(q + 4 * n, n, Rb - Rd, fd, fb);
-      cell_spring<Paper>(q + 8 * n, n, Rc - Rd, fd, fc);
+      cell_spring<Paper>(q + 4 * B, Rb - Rd, fd, fb);
+      cell_spring<Paper>(q + 8 * B, Rc - Rd, fd, fc);
       // the triangle's edges a-b, b-c, c-a (slots of edges another cell holds are inert)
-      const Real* qe = q + 24 * n;
-      const P sab = spring_factor<Paper>(Rb, load(qe), load(qe + n), load(qe + 2 * n), load(qe + 3 * n));
+      const Real* qe = q + 24 * B;
+      const P sab = spring_factor<Paper>(Rb, load(qe), load(qe + B), load(qe + 2 * B), load(qe + 3 * B));
       fb = fnmadd(sab, Rb, fb);
-      cell_spring<Paper>(qe + 4 * n, n, Rc - Rb, fb, fc);
-      const P sca = spring_factor<Paper>(Rc, load(qe + 8 * n), load(qe + 9 * n), load(qe + 10 * n), load(qe + 11 * n));
+      cell_spring<Paper>(qe + 4 * B, Rc - Rb, fb, fc);
+      const P sca = spring_factor<Paper>(Rc, load(qe + 8 * B), load(qe + 9 * B), load(qe + 10 * B), load(qe + 11 * B));
       fc = fnmadd(sca, Rc, fc);  // r = a - c = -Rc
     }
     const V3 R4 = rel(x4, o4, base), R5 = rel(x4, o5, base), R6 = rel(x4, o6, base);
@@ -172,7 +175,7 @@ inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* _
     if constexpr (kVolume) {  // prism (a, b, c, fa, fb, fc)
       V3 g[5];
       const P v6 = prism_grad(Rb, Rc, R4, R5, R6, g);
-      const P s = load(L.cell_prism_scale.data() + e) * (v6 - load(L.cell_prism_rest6.data() + e));
+      const P s = load(q + 38 * B) * (v6 - load(q + 39 * B));
       fb = fmadd(s, g[0], fb), fc = fmadd(s, g[1], fc);
       f4v = s * g[2], f5 = s * g[3], f6 = s * g[4];
     }
@@ -180,9 +183,9 @@ inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* _
     scatter_add(f4, fc, oc);
     sum = fb + fc;
     if constexpr (kSprings) {  // d-fa, d-fb, d-fc
-      cell_spring<Paper>(q + 12 * n, n, R4 - Rd, fd, f4v);
-      cell_spring<Paper>(q + 16 * n, n, R5 - Rd, fd, f5);
-      cell_spring<Paper>(q + 20 * n, n, R6 - Rd, fd, f6);
+      cell_spring<Paper>(q + 12 * B, R4 - Rd, fd, f4v);
+      cell_spring<Paper>(q + 16 * B, R5 - Rd, fd, f5);
+      cell_spring<Paper>(q + 20 * B, R6 - Rd, fd, f6);
     }
     scatter_add(f4, fd, od);
     scatter_add(f4, f4v, o4);

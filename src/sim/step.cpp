@@ -224,9 +224,10 @@ void step(const FaceModel& model, const SimOptions& opt, SimState& s, SimScratch
       const Real* __restrict a0 = scr.a0.data();
       const Real* __restrict a1 = scr.a1.data();
       // large models: both evaluations and the updates in one parallel region (any thread count)
-      if (detail::rk2_midpoint_partitioned(model, h, x, v, s.drive_target.data(), x1, v1, scr.a0.data(),
-                                           scr.a1.data(), scr.f.data(), scr.springs))
-        break;
+      if (detail::rk2_midpoint_partitioned(model, h, x, v, s.drive_target.data(), v1, scr.springs)) break;
+      // models with a SIMD layout: the updates fused into the force passes
+      if (detail::rk2_midpoint_fused(model, h, x, v, s.drive_target.data(), v1, scr.springs)) break;
+      // hand-built models without one: the plain phases
       accel(model, s, s.x, s.v, scr, scr.a0);
       for (Index k = 0; k < n; ++k) {
         x1[k] = x[k] + 0.5 * h * v[k];

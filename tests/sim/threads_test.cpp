@@ -110,6 +110,39 @@ TEST(Threads, PartitionedForcesMatchThePlainLoops) {
   }
 }
 
+TEST(Threads, FusedPartitionedRk2TracksAnRk2OnThePlainLoops) {
+  // the partitioned step fuses the midpoint update into the force passes (the midpoint positions
+  // go straight into the force input buffer); it must still be the paper's RK2 midpoint
+  const World& w = refined_face();
+  const FaceModel& m = w.model;
+  const SimState s0 = start(m, &w.rig);
+  SimOptions opt;
+  const Real h = opt.dt;
+  auto accel_plain = [&](const Matrix3X& x, const Matrix3X& v) {
+    Matrix3X f = Matrix3X::Zero(3, m.n_nodes);
+    add_spring_forces(m, x.data(), f.data());
+    add_volume_forces(m, x.data(), f.data());
+    add_drive_forces(m, x.data(), s0.drive_target.data(), f.data());
+    Matrix3X a(3, m.n_nodes);
+    for (Index n = 0; n < m.n_nodes; ++n) a.col(n) = m.node_inv_mass[n] * (f.col(n) - m.node_damping[n] * v.col(n));
+    return a;
+  };
+  SimState r = s0;
+  for (int k = 0; k < 10; ++k) {
+    const Matrix3X a0 = accel_plain(r.x, r.v);
+    const Matrix3X x1 = r.x + 0.5 * h * r.v, v1 = r.v + 0.5 * h * a0;
+    const Matrix3X a1 = accel_plain(x1, v1);
+    r.x += h * v1;
+    r.v += h * a1;
+  }
+  ASSERT_FALSE(m.has_gravity);  // (accel_plain leaves gravity out)
+  for (int threads : {1, 2}) {
+    const SimState s = run(m, &w.rig, threads, 10);
+    EXPECT_LT((s.x - r.x).cwiseAbs().maxCoeff(), 1e-11 * m.size()) << threads;
+    EXPECT_LT((s.v - r.v).cwiseAbs().maxCoeff(), 1e-9 * m.size()) << threads;
+  }
+}
+
 TEST(Threads, OneAndTwoThreadsGiveBitIdenticalStatesOnTheRefinedFace) {
   const World& w = refined_face();
   const SimState one = run(w.model, &w.rig, 1, 30);

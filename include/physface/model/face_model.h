@@ -86,14 +86,17 @@ struct ForceLayout {
   AlignedVector<Real> spring_rest, spring_alpha, spring_beta, spring_knee;
   // cells of the trilayer lattice, gathered once for seven nodes (a b c d fa fb fc): the
   // tetrahedron (a b c d), the prism (a b c fa fb fc), the springs d-a d-b d-c d-fa d-fb d-fc and
-  // the springs a-b b-c c-a along the triangle if no earlier cell took them (else inert slots);
-  // node slot a of cell e at [a * cell_slots + e], spring parameters (rest, alpha, beta, knee) of
-  // spring k (0..8 in that order) at [(4 k + p) * cell_slots + e]. Springs and elements in cells
-  // are not listed below.
+  // the springs a-b b-c c-a along the triangle if no earlier cell took them (else inert slots).
+  // Stored in packs of kBlock cells, everything of one pack contiguous so that the kernel reaches
+  // it from one pointer at fixed offsets (few live registers, no spills): node slot a (0..6) of
+  // cell e at cell_o[(e / kBlock * 7 + a) * kBlock + e % kBlock], row r of its parameters at
+  // cell_param[(e / kBlock * kCellRows + r) * kBlock + e % kBlock]: rows 4k..4k+3 hold spring k's
+  // rest, alpha, beta, knee (k = 0..8 in the order above), rows 36..39 the tetrahedron's scale and
+  // 6 V0, then the prism's. Springs and elements in cells are not listed below.
+  static constexpr int kCellRows = 40;
   Index cell_slots = 0;
   AlignedVector<std::uint32_t> cell_o;
-  AlignedVector<Real> cell_spring;
-  AlignedVector<Real> cell_tet_scale, cell_tet_rest6, cell_prism_scale, cell_prism_rest6;
+  AlignedVector<Real> cell_param;
   // fans: groups of four springs sharing their first node (the rest of the muscle layer's
   // fascia -> bone springs): fan_oi[g] for group g = slot / 4, fan_oj and parameters per slot;
   // the arrays hold kBlock more inert slots than fan_slots (read ahead by the pipelined loops)
