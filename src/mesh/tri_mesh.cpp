@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <map>
 #include <set>
 #include <sstream>
@@ -210,6 +211,68 @@ TriMesh subdivide_midpoint(const TriMesh& mesh) {
   }
   out.vertices.resize(3, static_cast<Index>(verts.size()));
   for (std::size_t i = 0; i < verts.size(); ++i) out.vertices.col(static_cast<Index>(i)) = verts[i];
+  return out;
+}
+
+namespace {
+
+// 63-bit Morton (Z-order) code of p within [lo, lo + extent]: 21 bits per axis, interleaved
+std::uint64_t morton(const Vec3& p, const Vec3& lo, const Vec3& extent) {
+  auto spread = [](std::uint64_t v) {  // 21 bits -> every third of 63
+    v &= 0x1fffff;
+    v = (v | v << 32) & 0x1f00000000ffffULL;
+    v = (v | v << 16) & 0x1f0000ff0000ffULL;
+    v = (v | v << 8) & 0x100f00f00f00f00fULL;
+    v = (v | v << 4) & 0x10c30c30c30c30c3ULL;
+    v = (v | v << 2) & 0x1249249249249249ULL;
+    return v;
+  };
+  std::uint64_t code = 0;
+  for (int a = 0; a < 3; ++a) {
+    const Real t = extent[a] > 0 ? (p[a] - lo[a]) / extent[a] : 0.0;
+    code |= spread(static_cast<std::uint64_t>(std::clamp(t, 0.0, 1.0) * 2097151.0)) << a;
+  }
+  return code;
+}
+
+}  // namespace
+
+TriMesh reorder_for_locality(const TriMesh& mesh, Index keep_first) {
+  const Index nv = mesh.n_vertices(), nt = mesh.n_triangles();
+  keep_first = std::clamp<Index>(keep_first, 0, nv);
+  const Vec3 lo = mesh.vertices.rowwise().minCoeff(), extent = mesh.vertices.rowwise().maxCoeff() - lo;
+  // the two sides of the median x first (where the parallel force split cuts the lattice), each
+  // along the Morton curve
+  std::vector<Real> xs;
+  for (Index v = keep_first; v < nv; ++v) xs.push_back(mesh.vertices(0, v));
+  Real mid_x = 0;
+  if (!xs.empty()) {
+    std::nth_element(xs.begin(), xs.begin() + static_cast<std::ptrdiff_t>(xs.size() / 2), xs.end());
+    mid_x = xs[xs.size() / 2];
+  }
+  auto code = [&](const Vec3& p) { return (static_cast<std::uint64_t>(p.x() >= mid_x) << 63) | morton(p, lo, extent); };
+  std::vector<std::pair<std::uint64_t, Index>> key;
+  for (Index v = keep_first; v < nv; ++v) key.push_back({code(mesh.vertices.col(v)), v});
+  std::sort(key.begin(), key.end());
+  std::vector<Index> new_id(static_cast<std::size_t>(nv));
+  TriMesh out;
+  out.vertices.resize(3, nv);
+  for (Index v = 0; v < keep_first; ++v) new_id[v] = v, out.vertices.col(v) = mesh.vertices.col(v);
+  for (std::size_t k = 0; k < key.size(); ++k) {
+    const Index v = keep_first + static_cast<Index>(k);
+    new_id[key[k].second] = v;
+    out.vertices.col(v) = mesh.vertices.col(key[k].second);
+  }
+  std::vector<std::pair<std::uint64_t, Index>> tkey(static_cast<std::size_t>(nt));
+  for (Index t = 0; t < nt; ++t) {
+    const Vec3 c = (mesh.vertices.col(mesh.triangles(0, t)) + mesh.vertices.col(mesh.triangles(1, t)) +
+                    mesh.vertices.col(mesh.triangles(2, t))) / 3.0;
+    tkey[t] = {code(c), t};
+  }
+  std::sort(tkey.begin(), tkey.end());
+  out.triangles.resize(3, nt);
+  for (Index t = 0; t < nt; ++t)
+    for (int c = 0; c < 3; ++c) out.triangles(c, t) = new_id[mesh.triangles(c, tkey[t].second)];
   return out;
 }
 

@@ -442,6 +442,15 @@ void build_force_layout(FaceModel& m) {
     volume_part[e] = p;
   }
   ForceLayout top;
+  auto add_run = [](std::vector<Index>& runs, Index lo, Index hi) {
+    if (!runs.empty() && runs.back() == lo) runs.back() = hi;
+    else runs.insert(runs.end(), {lo, hi});
+  };
+  for (Index v = 0; v < m.n_nodes; ++v) add_run(top.half_nodes[static_cast<int>(half[v])], v, v + 1);
+  // blocks of 4 nodes, owned by the half of their first node: the SIMD output pass then groups the
+  // nodes as on one thread (a node's bits must not depend on the thread count)
+  for (Index v = 0; v < m.n_nodes; v += 4)
+    add_run(top.half_blocks[static_cast<int>(half[v])], v, std::min(v + 4, m.n_nodes));
   top.n_nodes = m.n_nodes;
   top.n_springs = m.n_springs;
   top.n_volumes = static_cast<Index>(m.volumes.size());
@@ -581,9 +590,10 @@ void accel_out(const Real* __restrict inv_m, const Real* __restrict gamma, Real*
 // force being f4 (+ f4b, the second half's accumulator of a partitioned model, when not null):
 // first half  a0 = w (f - gamma v), x1 = x + hh v into x4 (the next evaluation's input), v1 = v + hh a0;
 // second half a1 = w (f - gamma v1), x += h v1, v += h a1. f4 and f4b are left all zero.
-void rk2_first(const Real* __restrict inv_m, const Real* __restrict gamma, Real* __restrict f4, Real* __restrict f4b,
-               const Real* __restrict x, const Real* __restrict v, Real* __restrict x4, Real* __restrict v1, Real hh,
-               Index n) {
+void rk2_first(const Real* __restrict inv_m, const Real* __restrict gamma,
+                                         Real* __restrict f4, Real* __restrict f4b, const Real* __restrict x,
+                                         const Real* __restrict v, Real* __restrict x4, Real* __restrict v1, Real hh,
+                                         Index n) {
   for (Index k = 0; k < n; ++k) {
     for (int c = 0; c < 3; ++c) {
       const Index i = 3 * k + c;
@@ -1156,9 +1166,8 @@ void run_all(const Kernels& k, const FaceModel& m, int parts, const Real* x4, Re
 void start_nodes(const FaceModel& m, const Real* __restrict x, Real* __restrict x4, Real* __restrict f4, Index lo,
                  Index hi) {
   if (x)
-    for (Index v = lo; v < hi; ++v) {
-    x4[4 * v] = x[3 * v], x4[4 * v + 1] = x[3 * v + 1], x4[4 * v + 2] = x[3 * v + 2], x4[4 * v + 3] = 0;
-  }
+    for (Index v = lo; v < hi; ++v)
+      x4[4 * v] = x[3 * v], x4[4 * v + 1] = x[3 * v + 1], x4[4 * v + 2] = x[3 * v + 2], x4[4 * v + 3] = 0;
   if (m.has_gravity)
     for (Index v = lo; v < hi; ++v) {
       const Real mass = m.node_mass[v];
@@ -1214,10 +1223,12 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
     else if (m.has_gravity) start_nodes(m, nullptr, nullptr, f4, 0, n);
   };
   auto half = [&](int h) { run_layout(k, parts[h], m.spring_law, 3, x4, h == 0 ? f4 : f4b); };
-  auto range = [n](int t, int nt, Index* lo, Index* hi) {
-    const Index blocks = (n + 3) / 4;
-    *lo = std::min(n, 4 * (blocks * t / nt));
-    *hi = std::min(n, 4 * (blocks * (t + 1) / nt));
+  // the input pass of one half's nodes (run by the thread that then runs that half: its positions
+  // stay in that core's cache)
+  auto start_half = [&](int p, int h) {
+    const std::vector<Index>& runs = m.force_layout.half_nodes[h];
+    if (xs[p] || m.has_gravity)
+      for (std::size_t r = 0; r < runs.size(); r += 2) start_nodes(m, xs[p], x4, f4, runs[r], runs[r + 1]);
   };
   auto finish = [&](int p, Index lo, Index hi) {
     if (hi > lo) out(p, f4 + 4 * lo, f4b + 4 * lo, lo, hi);
@@ -1241,11 +1252,11 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
     // phase ph = 1, 2, ...: kind (ph - 1) % 2 (0 the halves, 1 the output pass) of pass (ph - 1) / 2
     auto run_task = [&](int kind, int pass, int task) {
       if (kind == 0) {
+        start_half(pass, task);
         half(task);
       } else {
-        Index lo, hi;
-        range(task, 2, &lo, &hi);
-        finish(pass, lo, hi);
+        const std::vector<Index>& runs = m.force_layout.half_blocks[task];
+        for (std::size_t r = 0; r < runs.size(); r += 2) finish(pass, runs[r], runs[r + 1]);
       }
     };
     // claims and runs tasks of phase `ph` until none is left
@@ -1273,8 +1284,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
             if (spins > 64) std::this_thread::yield();
         };
         for (int p = 0; p < n_passes; ++p) {
-          start(p);
-          publish();  // the halves
+          publish();  // the halves (each with its input pass)
           cut_and_drives();
           publish();  // the output pass (and `after`)
         }

@@ -1,6 +1,9 @@
 // The trilayer lattice (§5.1, Fig. 3), the Fig. 2 box and the built-in scenes.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <array>
+
 #include "physface/app/session.h"
 #include "physface/sim/forces.h"
 #include "physface/sim/step.h"
@@ -113,6 +116,55 @@ TEST(Subdivision, KeepsOriginalVerticesFirstAndQuadruplesTriangles) {
   const TriMesh fine = subdivide_midpoint(w.model.surface);
   EXPECT_EQ(fine.n_triangles(), 4 * w.model.surface.n_triangles());
   EXPECT_EQ(fine.vertices.leftCols(468), w.model.surface.vertices);
+}
+
+TEST(Subdivision, LocalityReorderIsARenumberingThatKeepsTheInputVerticesAndSplitsAtTheMedianX) {
+  World w;
+  ASSERT_TRUE(load_world("face", {}, &w).ok);
+  const TriMesh fine = subdivide_midpoint(subdivide_midpoint(w.model.surface));
+  const Index keep = w.model.surface.n_vertices();
+  const TriMesh re = reorder_for_locality(fine, keep);
+  ASSERT_EQ(re.n_vertices(), fine.n_vertices());
+  ASSERT_EQ(re.n_triangles(), fine.n_triangles());
+  EXPECT_EQ(re.vertices.leftCols(keep), fine.vertices.leftCols(keep));  // landmark ids keep their meaning
+  // a permutation of the vertices, and the same triangles (as sets of corner positions)
+  auto key = [](const Vec3& p) { return std::array<Real, 3>{p.x(), p.y(), p.z()}; };
+  std::vector<std::array<Real, 3>> a, b;
+  for (Index v = 0; v < fine.n_vertices(); ++v) a.push_back(key(fine.vertices.col(v))), b.push_back(key(re.vertices.col(v)));
+  std::sort(a.begin(), a.end());
+  std::sort(b.begin(), b.end());
+  EXPECT_EQ(a, b);
+  auto tris = [&](const TriMesh& m) {
+    std::vector<std::array<std::array<Real, 3>, 3>> t;
+    for (Index k = 0; k < m.n_triangles(); ++k) {
+      std::array<std::array<Real, 3>, 3> c{key(m.vertices.col(m.triangles(0, k))), key(m.vertices.col(m.triangles(1, k))),
+                                           key(m.vertices.col(m.triangles(2, k)))};
+      std::rotate(c.begin(), std::min_element(c.begin(), c.end()), c.end());  // same winding, first corner smallest
+      t.push_back(c);
+    }
+    std::sort(t.begin(), t.end());
+    return t;
+  };
+  EXPECT_EQ(tris(fine), tris(re));
+  // the reordered vertices: those below the median x first (one switch), each side Morton-local
+  Index switches = 0;
+  std::vector<Real> xs;
+  for (Index v = keep; v < re.n_vertices(); ++v) xs.push_back(re.vertices(0, v));
+  std::vector<Real> sorted = xs;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const Real mid = sorted[sorted.size() / 2];
+  for (std::size_t k = 1; k < xs.size(); ++k) switches += (xs[k] >= mid) != (xs[k - 1] >= mid);
+  EXPECT_EQ(switches, 1);
+  // neighbours in memory are neighbours on the face: median distance between consecutive vertices
+  // well under a tenth of the median over random pairs
+  std::vector<Real> step, random;
+  for (Index v = keep + 1; v < re.n_vertices(); ++v) {
+    step.push_back((re.vertices.col(v) - re.vertices.col(v - 1)).norm());
+    random.push_back((re.vertices.col(v) - re.vertices.col(keep + (v * 7919) % (re.n_vertices() - keep))).norm());
+  }
+  std::nth_element(step.begin(), step.begin() + step.size() / 2, step.end());
+  std::nth_element(random.begin(), random.begin() + random.size() / 2, random.end());
+  EXPECT_LT(step[step.size() / 2], 0.1 * random[random.size() / 2]);
 }
 
 }  // namespace

@@ -51,4 +51,10 @@ EdgeStats edge_stats(const TriMesh& mesh);
 /// Midpoint subdivision (each triangle into four); keeps the original vertices first, in order.
 TriMesh subdivide_midpoint(const TriMesh& mesh);
 
+/// The same surface renumbered for memory locality: the vertices from keep_first on (the earlier
+/// ones keep their ids, which landmarks and muscle files refer to) and all triangles, those with
+/// x below the median first, each side along a Morton curve. The parallel force evaluation cuts
+/// the lattice at its median x; after this each thread's nodes fill whole cache lines.
+TriMesh reorder_for_locality(const TriMesh& mesh, Index keep_first);
+
 }  // namespace physface

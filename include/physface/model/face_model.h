@@ -117,6 +117,11 @@ struct ForceLayout {
   // results are bit-identical on 1 and 2 threads (and run to run).
   static constexpr Index kParallelMinSprings = 30000;
   std::vector<ForceLayout> parts;
+  // the nodes of each half as runs of consecutive ids (lo, hi, lo, hi, ...), exactly and in whole
+  // blocks of four: each thread copies its half's positions in and runs the output pass over the
+  // nodes whose forces its half wrote, so that cache lines stay on one core (with each half's nodes
+  // contiguous in memory, as on the refined face: see reorder_for_locality)
+  std::vector<Index> half_nodes[2], half_blocks[2];
   /// Sink nodes after the n_nodes real ones in the AoS4 buffers (1, or 3 with parts).
   Index n_sinks() const { return parts.empty() ? 1 : 3; }
 
