@@ -421,15 +421,32 @@ void build_force_layout(FaceModel& m) {
     m.force_layout = build_layout(m, std::vector<char>(n_springs, 0), std::vector<char>(m.volumes.size(), 0), m.n_nodes);
     return;
   }
-  // two halves at the median x of the rest lattice (ties by node id), and the terms across the cut
-  std::vector<Index> by_x(static_cast<std::size_t>(m.n_nodes));
-  for (Index v = 0; v < m.n_nodes; ++v) by_x[v] = v;
-  const auto mid = by_x.begin() + m.n_nodes / 2;
-  std::nth_element(by_x.begin(), mid, by_x.end(), [&](Index a, Index b) {
-    return m.node_rest(0, a) < m.node_rest(0, b) || (m.node_rest(0, a) == m.node_rest(0, b) && a < b);
-  });
-  std::vector<char> half(static_cast<std::size_t>(m.n_nodes), 0);
-  for (auto it = mid; it != by_x.end(); ++it) half[*it] = 1;
+  // two halves at the median of the rest lattice along one axis (ties by node id), and the terms
+  // across the cut. The axis is the one whose halves are most contiguous in node order (fewest
+  // switches between the halves along the ids): each thread's nodes then fill whole cache lines
+  // (the box lattice's ids run x fastest, so it is cut in z; the refined face is numbered by side
+  // of the median x, see reorder_for_locality)
+  auto halves_along = [&](int axis) {
+    std::vector<Index> by(static_cast<std::size_t>(m.n_nodes));
+    for (Index v = 0; v < m.n_nodes; ++v) by[v] = v;
+    const auto mid = by.begin() + m.n_nodes / 2;
+    std::nth_element(by.begin(), mid, by.end(), [&](Index a, Index b) {
+      return m.node_rest(axis, a) < m.node_rest(axis, b) || (m.node_rest(axis, a) == m.node_rest(axis, b) && a < b);
+    });
+    std::vector<char> h(static_cast<std::size_t>(m.n_nodes), 0);
+    for (auto it = mid; it != by.end(); ++it) h[*it] = 1;
+    return h;
+  };
+  auto switches = [&](const std::vector<char>& h) {
+    Index n = 0;
+    for (Index v = 1; v < m.n_nodes; ++v) n += h[v] != h[v - 1];
+    return n;
+  };
+  std::vector<char> half = halves_along(0);
+  for (int axis : {1, 2}) {
+    std::vector<char> h = halves_along(axis);
+    if (switches(h) < switches(half)) half = std::move(h);
+  }
   // part of a term: 0 or 1 if all its nodes lie in that half, else 2
   std::vector<char> spring_part(n_springs), volume_part(m.volumes.size());
   for (Index k = 0; k < m.n_springs; ++k)

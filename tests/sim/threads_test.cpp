@@ -4,6 +4,7 @@
 
 #include <malloc.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -108,6 +109,26 @@ TEST(Threads, PartitionedForcesMatchThePlainLoops) {
     // the buffers are left clean (all zero, sinks included) for the next call
     for (Real f : b.f4) ASSERT_EQ(f, 0.0);
   }
+}
+
+TEST(Threads, TheCutKeepsEachHalfContiguousInMemory) {
+  // the box lattice's ids run x fastest: cut in z, each half is one run of ids
+  const FaceModel lattice = big_lattice();
+  EXPECT_EQ(lattice.force_layout.half_nodes[0].size(), 2u);
+  EXPECT_EQ(lattice.force_layout.half_nodes[1].size(), 2u);
+  // the refined face (renumbered by side): the input mesh's 468 vertices per layer stay where
+  // they were, the rest is in few runs
+  const FaceModel& face = refined_face().model;
+  const auto runs = face.force_layout.half_nodes[0].size() / 2 + face.force_layout.half_nodes[1].size() / 2;
+  EXPECT_LT(static_cast<Index>(runs), face.n_nodes / 10);
+  // the output pass's blocks cover every node once, in whole blocks of four
+  std::vector<int> cover(static_cast<std::size_t>(face.n_nodes), 0);
+  for (const auto& blocks : face.force_layout.half_blocks)
+    for (std::size_t r = 0; r < blocks.size(); r += 2) {
+      EXPECT_EQ(blocks[r] % 4, 0);
+      for (Index v = blocks[r]; v < blocks[r + 1]; ++v) ++cover[v];
+    }
+  EXPECT_EQ(std::count(cover.begin(), cover.end(), 1), face.n_nodes);
 }
 
 TEST(Threads, FusedPartitionedRk2TracksAnRk2OnThePlainLoops) {

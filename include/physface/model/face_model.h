@@ -110,7 +110,8 @@ struct ForceLayout {
   AlignedVector<Real> prism_scale, prism_rest6;
 
   // parallel force evaluation, for models with at least kParallelMinSprings springs: the nodes
-  // are cut in two halves at the median x of the rest lattice; parts[0] and parts[1] hold the
+  // are cut in two halves at the median of the rest lattice along the axis that keeps each half
+  // most contiguous in node order (x on the refined face, z on the box lattice); parts[0] and parts[1] hold the
   // springs and elements with every node in one half (run concurrently, sink nodes n_nodes + 1
   // and n_nodes + 2), parts[2] those across the cut (run after both, sink n_nodes), and the lists
   // above are empty. Each node sums its terms in the same order on any number of threads, so
