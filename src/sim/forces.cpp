@@ -288,6 +288,29 @@ ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std:
     }
   }
 
+  // spring classes of the springs left for the fans and the plain list (class 0 inert). Knee ratios
+  // within 1e-12 of each other are one class (knee = strain_knee * rest, so the ratio of the
+  // stored values scatters in the last bits); the kernels recompute knee = ratio * rest.
+  std::vector<std::array<Real, 3>> classes{{0.0, 0.0, 0.0}};
+  auto class_of = [&](Index k) -> std::uint32_t {
+    const Real rest = m.spring_rest[k];
+    const Real ratio = rest > 0 ? m.spring_knee[k] / rest : 0.0;
+    for (std::size_t c = 1; c < classes.size(); ++c)
+      if (classes[c][0] == m.spring_alpha[k] && classes[c][1] == m.spring_beta[k] &&
+          std::abs(classes[c][2] - ratio) <= 1e-12 * std::max<Real>(1.0, std::abs(ratio)))
+        return static_cast<std::uint32_t>(c);
+    classes.push_back({m.spring_alpha[k], m.spring_beta[k], ratio});
+    return static_cast<std::uint32_t>(classes.size() - 1);
+  };
+  std::vector<std::uint32_t> spring_class(static_cast<std::size_t>(m.n_springs), 0);
+  for (Index k = 0; k < m.n_springs; ++k)
+    if (!spring_used[k]) spring_class[k] = class_of(k);
+  L.n_classes = static_cast<Index>(classes.size());
+  const std::size_t table = (classes.size() + 7) / 8 * 8;
+  L.class_alpha.assign(table, 0.0), L.class_beta.assign(table, 0.0), L.class_knee_ratio.assign(table, 0.0);
+  for (std::size_t c = 0; c < classes.size(); ++c)
+    L.class_alpha[c] = classes[c][0], L.class_beta[c] = classes[c][1], L.class_knee_ratio[c] = classes[c][2];
+
   // fans of four springs around a shared node, taken greedily from the best-connected nodes; the
   // remainder (fewer than four per node) stays in the plain list
   {
@@ -340,16 +363,15 @@ ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std:
     const Index alloc = L.fan_slots + ForceLayout::kBlock;
     L.fan_oi.assign(alloc / 4, sink);
     L.fan_oj.assign(alloc, sink);
-    L.fan_rest.assign(alloc, 0.0), L.fan_alpha.assign(alloc, 0.0), L.fan_beta.assign(alloc, 0.0);
-    L.fan_knee.assign(alloc, 0.0);
+    L.fan_rest.assign(alloc, 0.0);
+    L.fan_class.assign(alloc, 0);
     for (Index g = 0; g < ng; ++g) {
       const Fan& f = fans[order[g]];
       L.fan_oi[g] = off(f.center);
       for (int k = 0; k < 4; ++k) {
         const Index sk = f.spring[k], q = 4 * g + k;
         L.fan_oj[q] = off(m.spring_i[sk] == f.center ? m.spring_j[sk] : m.spring_i[sk]);
-        L.fan_rest[q] = m.spring_rest[sk], L.fan_alpha[q] = m.spring_alpha[sk];
-        L.fan_beta[q] = m.spring_beta[sk], L.fan_knee[q] = m.spring_knee[sk];
+        L.fan_rest[q] = m.spring_rest[sk], L.fan_class[q] = spring_class[sk];
       }
     }
   }
@@ -368,17 +390,13 @@ ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std:
   L.spring_oi.assign(alloc, sink);
   L.spring_oj.assign(alloc, sink);
   L.spring_rest.assign(alloc, 0.0);
-  L.spring_alpha.assign(alloc, 0.0);
-  L.spring_beta.assign(alloc, 0.0);
-  L.spring_knee.assign(alloc, 0.0);
+  L.spring_class.assign(alloc, 0);
   for (Index q = 0; q < ns; ++q) {
     const Index k = rest_springs[spring_order[q]];
     L.spring_oi[q] = off(m.spring_i[k]);
     L.spring_oj[q] = off(m.spring_j[k]);
     L.spring_rest[q] = m.spring_rest[k];
-    L.spring_alpha[q] = m.spring_alpha[k];
-    L.spring_beta[q] = m.spring_beta[k];
-    L.spring_knee[q] = m.spring_knee[k];
+    L.spring_class[q] = spring_class[k];
   }
 
   // the other volume elements, by kind
@@ -543,9 +561,11 @@ void springs(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f
     const std::uint32_t i = L.spring_oi[q], j = L.spring_oj[q];
     const Real dx = x4[j] - x4[i], dy = x4[j + 1] - x4[i + 1], dz = x4[j + 2] - x4[i + 2];
     const Real len = std::sqrt(dx * dx + dy * dy + dz * dz);
-    const Real e = len - L.spring_rest[q], over = e - L.spring_knee[q];
-    const Real high = Paper ? L.spring_beta[q] * e : L.spring_alpha[q] * L.spring_knee[q] + L.spring_beta[q] * over;
-    const Real t = over > 0 ? high : L.spring_alpha[q] * e;
+    const std::uint32_t c = L.spring_class[q];
+    const Real alpha = L.class_alpha[c], beta = L.class_beta[c], knee = L.class_knee_ratio[c] * L.spring_rest[q];
+    const Real e = len - L.spring_rest[q], over = e - knee;
+    const Real high = Paper ? beta * e : alpha * knee + beta * over;
+    const Real t = over > 0 ? high : alpha * e;
     // coincident ends have d = 0, so the huge quotient still gives a zero force (as the reference)
     const Real s = t / std::max(len, Real(1e-300));
     f4[i] += s * dx, f4[i + 1] += s * dy, f4[i + 2] += s * dz;
@@ -559,9 +579,11 @@ void fans(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) 
     const std::uint32_t i = L.fan_oi[q / 4], j = L.fan_oj[q];
     const Real dx = x4[j] - x4[i], dy = x4[j + 1] - x4[i + 1], dz = x4[j + 2] - x4[i + 2];
     const Real len = std::sqrt(dx * dx + dy * dy + dz * dz);
-    const Real e = len - L.fan_rest[q], over = e - L.fan_knee[q];
-    const Real high = Paper ? L.fan_beta[q] * e : L.fan_alpha[q] * L.fan_knee[q] + L.fan_beta[q] * over;
-    const Real s = (over > 0 ? high : L.fan_alpha[q] * e) / std::max(len, Real(1e-300));
+    const std::uint32_t c = L.fan_class[q];
+    const Real alpha = L.class_alpha[c], beta = L.class_beta[c], knee = L.class_knee_ratio[c] * L.fan_rest[q];
+    const Real e = len - L.fan_rest[q], over = e - knee;
+    const Real high = Paper ? beta * e : alpha * knee + beta * over;
+    const Real s = (over > 0 ? high : alpha * e) / std::max(len, Real(1e-300));
     f4[i] += s * dx, f4[i + 1] += s * dy, f4[i + 2] += s * dz;
     f4[j] -= s * dx, f4[j + 1] -= s * dy, f4[j + 2] -= s * dz;
   }
@@ -686,6 +708,14 @@ PHYSFACE_KERNEL_INLINE V3 rel(const Real* x4, const std::uint32_t* o, const Node
   return to_soa(_mm256_sub_pd(_mm256_load_pd(x4 + o[0]), b.n[0]), _mm256_sub_pd(_mm256_load_pd(x4 + o[1]), b.n[1]),
                 _mm256_sub_pd(_mm256_load_pd(x4 + o[2]), b.n[2]), _mm256_sub_pd(_mm256_load_pd(x4 + o[3]), b.n[3]));
 }
+// alpha, beta and knee of four slots from their class ids (see ForceLayout::class_alpha)
+PHYSFACE_KERNEL_INLINE void class_params(const ForceLayout& L, const std::uint32_t* cls, P rest, P& alpha, P& beta,
+                                         P& knee) {
+  const __m128i c = _mm_load_si128(reinterpret_cast<const __m128i*>(cls));
+  alpha = _mm256_i32gather_pd(L.class_alpha.data(), c, 8);
+  beta = _mm256_i32gather_pd(L.class_beta.data(), c, 8);
+  knee = _mm256_mul_pd(_mm256_i32gather_pd(L.class_knee_ratio.data(), c, 8), rest.v);
+}
 PHYSFACE_KERNEL_INLINE void add4(Real* p, __m256d v) { _mm256_store_pd(p, _mm256_add_pd(_mm256_load_pd(p), v)); }
 PHYSFACE_KERNEL_INLINE void scatter_add(Real* f4, const V3& g, const std::uint32_t* o) {
   const __m256d z = _mm256_setzero_pd();
@@ -713,9 +743,11 @@ PHYSFACE_KERNEL_INLINE SpringPack spring_pack(const ForceLayout& L, const Real* 
   for (int k = 0; k < 4; ++k) p.d[k] = _mm256_sub_pd(_mm256_load_pd(x4 + oj[k]), _mm256_load_pd(x4 + oi[k]));
   const V3 d = to_soa(p.d[0], p.d[1], p.d[2], p.d[3]);
   const __m256d len = _mm256_sqrt_pd(dot(d, d).v);
-  const __m256d a = _mm256_load_pd(L.spring_alpha.data() + q), b = _mm256_load_pd(L.spring_beta.data() + q);
-  const __m256d k = _mm256_load_pd(L.spring_knee.data() + q);
-  const __m256d e = _mm256_sub_pd(len, _mm256_load_pd(L.spring_rest.data() + q)), over = _mm256_sub_pd(e, k);
+  P ap, bp, kp;
+  const P rest = load(L.spring_rest.data() + q);
+  class_params(L, L.spring_class.data() + q, rest, ap, bp, kp);
+  const __m256d a = ap.v, b = bp.v, k = kp.v;
+  const __m256d e = _mm256_sub_pd(len, rest.v), over = _mm256_sub_pd(e, k);
   const __m256d high = Paper ? _mm256_mul_pd(b, e) : _mm256_fmadd_pd(b, over, _mm256_mul_pd(a, k));
   const __m256d t = _mm256_blendv_pd(_mm256_mul_pd(a, e), high, _mm256_cmp_pd(over, _mm256_setzero_pd(), _CMP_GT_OQ));
   // coincident ends have d = 0, so the huge quotient still gives a zero force (as the reference)
@@ -760,8 +792,10 @@ PHYSFACE_KERNEL_INLINE SpringPack fan_pack(const ForceLayout& L, const Real* __r
   SpringPack p;
   for (int k = 0; k < 4; ++k) p.d[k] = _mm256_sub_pd(_mm256_load_pd(x4 + oj[k]), xi);
   const V3 d = to_soa(p.d[0], p.d[1], p.d[2], p.d[3]);
-  p.s = spring_factor<Paper>(d, load(L.fan_rest.data() + q), load(L.fan_alpha.data() + q), load(L.fan_beta.data() + q),
-                             load(L.fan_knee.data() + q)).v;
+  P alpha, beta, knee;
+  const P rest = load(L.fan_rest.data() + q);
+  class_params(L, L.fan_class.data() + q, rest, alpha, beta, knee);
+  p.s = spring_factor<Paper>(d, rest, alpha, beta, knee).v;
   return p;
 }
 
@@ -1004,6 +1038,22 @@ PHYSFACE_KERNEL_INLINE V3 rel(const Real* x4, const std::uint32_t* o, const Node
   return to_soa(_mm512_sub_pd(load2(x4, o[0], o[1]), b.p[0]), _mm512_sub_pd(load2(x4, o[2], o[3]), b.p[1]),
                 _mm512_sub_pd(load2(x4, o[4], o[5]), b.p[2]), _mm512_sub_pd(load2(x4, o[6], o[7]), b.p[3]));
 }
+// alpha, beta and knee of eight slots from their class ids (see ForceLayout::class_alpha): a
+// permutation of the table's first eight entries when that is all of it (the usual case), else gathers
+PHYSFACE_KERNEL_INLINE void class_params(const ForceLayout& L, const std::uint32_t* cls, P rest, P& alpha, P& beta,
+                                         P& knee) {
+  const __m256i c = _mm256_load_si256(reinterpret_cast<const __m256i*>(cls));
+  if (L.n_classes <= 8) {
+    const __m512i i = _mm512_cvtepu32_epi64(c);
+    alpha = _mm512_permutexvar_pd(i, _mm512_load_pd(L.class_alpha.data()));
+    beta = _mm512_permutexvar_pd(i, _mm512_load_pd(L.class_beta.data()));
+    knee = _mm512_mul_pd(_mm512_permutexvar_pd(i, _mm512_load_pd(L.class_knee_ratio.data())), rest.v);
+  } else {
+    alpha = _mm512_i32gather_pd(c, L.class_alpha.data(), 8);
+    beta = _mm512_i32gather_pd(c, L.class_beta.data(), 8);
+    knee = _mm512_mul_pd(_mm512_i32gather_pd(c, L.class_knee_ratio.data(), 8), rest.v);
+  }
+}
 PHYSFACE_KERNEL_INLINE void add4(Real* p, __m256d v) { _mm256_store_pd(p, _mm256_add_pd(_mm256_load_pd(p), v)); }
 // adds the two nodes of a pair vector
 PHYSFACE_KERNEL_INLINE void add_pair(Real* f4, __m512d g, std::uint32_t a, std::uint32_t b) {
@@ -1036,8 +1086,10 @@ PHYSFACE_KERNEL_INLINE SpringPack spring_pack(const ForceLayout& L, const Real* 
   for (int k = 0; k < 4; ++k)
     p.d[k] = _mm512_sub_pd(load2(x4, oj[2 * k], oj[2 * k + 1]), load2(x4, oi[2 * k], oi[2 * k + 1]));
   const V3 d = to_soa(p.d[0], p.d[1], p.d[2], p.d[3]);
-  p.s = spring_factor<Paper>(d, load(L.spring_rest.data() + q), load(L.spring_alpha.data() + q),
-                             load(L.spring_beta.data() + q), load(L.spring_knee.data() + q)).v;
+  P alpha, beta, knee;
+  const P rest = load(L.spring_rest.data() + q);
+  class_params(L, L.spring_class.data() + q, rest, alpha, beta, knee);
+  p.s = spring_factor<Paper>(d, rest, alpha, beta, knee).v;
   return p;
 }
 
@@ -1073,8 +1125,10 @@ PHYSFACE_KERNEL_INLINE SpringPack fan_pack(const ForceLayout& L, const Real* __r
   p.d[2] = _mm512_sub_pd(load2(x4, oj[4], oj[5]), xb);
   p.d[3] = _mm512_sub_pd(load2(x4, oj[6], oj[7]), xb);
   const V3 d = to_soa(p.d[0], p.d[1], p.d[2], p.d[3]);
-  p.s = spring_factor<Paper>(d, load(L.fan_rest.data() + q), load(L.fan_alpha.data() + q), load(L.fan_beta.data() + q),
-                             load(L.fan_knee.data() + q)).v;
+  P alpha, beta, knee;
+  const P rest = load(L.fan_rest.data() + q);
+  class_params(L, L.fan_class.data() + q, rest, alpha, beta, knee);
+  p.s = spring_factor<Paper>(d, rest, alpha, beta, knee).v;
   return p;
 }
 

@@ -83,7 +83,15 @@ struct ForceLayout {
   // (independent scatter updates); the arrays hold kBlock more inert slots than spring_slots
   Index spring_slots = 0;
   AlignedVector<std::uint32_t> spring_oi, spring_oj;
-  AlignedVector<Real> spring_rest, spring_alpha, spring_beta, spring_knee;
+  AlignedVector<Real> spring_rest;
+  AlignedVector<std::uint32_t> spring_class;  // see class_alpha
+  // spring classes: the distinct (alpha, beta, knee / rest) of the fans and the plain list (class 0:
+  // inert, all zero; padded to a multiple of 8). Those lists store a rest length and a class id per
+  // slot, 12 bytes instead of 32: on large models the kernels stream their parameters from memory,
+  // and the stream was what bounded them. A model has a few (the lattice's layers), so the
+  // AVX-512 kernels hold the table in registers.
+  Index n_classes = 1;
+  AlignedVector<Real> class_alpha, class_beta, class_knee_ratio;
   // cells of the trilayer lattice, gathered once for seven nodes (a b c d fa fb fc): the
   // tetrahedron (a b c d), the prism (a b c fa fb fc), the springs d-a d-b d-c d-fa d-fb d-fc and
   // the springs a-b b-c c-a along the triangle if no earlier cell took them (else inert slots).
@@ -102,7 +110,8 @@ struct ForceLayout {
   // the arrays hold kBlock more inert slots than fan_slots (read ahead by the pipelined loops)
   Index fan_slots = 0;
   AlignedVector<std::uint32_t> fan_oi, fan_oj;
-  AlignedVector<Real> fan_rest, fan_alpha, fan_beta, fan_knee;
+  AlignedVector<Real> fan_rest;
+  AlignedVector<std::uint32_t> fan_class;
   // the other volume elements by kind; node slot a of element e at [a * slots + e]
   Index tet_slots = 0, prism_slots = 0;
   AlignedVector<std::uint32_t> tet_o, prism_o;
