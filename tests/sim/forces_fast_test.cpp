@@ -65,6 +65,41 @@ Matrix3X reference_static(const FaceModel& m, const Matrix3X& x, const Matrix3X&
   return f;
 }
 
+TEST(FastForces, ManySpringClassesUseTheGatherPathAndStayExact) {
+  // the fans and plain list look their parameters up in a class table: the face and the box lattice
+  // have a handful of classes (register permutes); a model with a different stiffness on every
+  // spring has thousands (gathers). Both laws, every instruction-set path.
+  BoxLatticeSpec spec;
+  spec.nx = 6; spec.ny = 5; spec.nz = 4;
+  spec.fixed = "bottom";
+  spec.springs = {2.0, 20.0, 0.05, 0.0};
+  FaceModel m;
+  ASSERT_TRUE(build_box_lattice(spec, m).ok);
+  ASSERT_LE(m.force_layout.n_classes, 8);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<Real> u(0.5, 1.5);
+  for (Index k = 0; k < m.n_springs; ++k) {
+    m.spring_alpha[k] *= u(rng);
+    m.spring_beta[k] = m.spring_alpha[k] * 10 * u(rng);
+    m.spring_knee[k] = 0.01 * u(rng) * m.spring_rest[k];
+  }
+  build_force_layout(m);
+  ASSERT_GT(m.force_layout.n_classes, 100);
+  // stretched past the knee and compressed: both phases of eq. 3
+  const Matrix3X x = perturbed(m, 0.2, 11);
+  for (SpringLaw law : {SpringLaw::continuous, SpringLaw::paper}) {
+    m.spring_law = law;
+    Matrix3X ref = Matrix3X::Zero(3, m.n_nodes);
+    add_spring_forces(m, x.data(), ref.data());
+    for_each_isa([&] {
+      Matrix3X f = Matrix3X::Zero(3, m.n_nodes);
+      ForceBuffers b = make_force_buffers(m);
+      add_spring_forces_fast(m, x.data(), f.data(), b);
+      EXPECT_LT(rel_diff(f, ref), 1e-12);
+    });
+  }
+}
+
 TEST(FastForces, FaceModelHasAForceLayoutCoveringEverything) {
   const FaceModel& m = face().model;
   ASSERT_TRUE(m.force_layout.matches(m));
