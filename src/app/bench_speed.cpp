@@ -13,6 +13,7 @@
 #include <functional>
 #include <iomanip>
 #include <iostream>
+#include <memory>
 #include <sstream>
 
 #include "bullet_baseline.h"
@@ -23,6 +24,33 @@
 namespace physface {
 
 namespace fs = std::filesystem;
+
+namespace {
+int chosen_cpu() {
+  static const int cpu = [] {
+#ifdef _OPENMP
+#pragma omp parallel num_threads(2)
+    {
+    }  // the helper thread exists (with the full CPU mask) before anything is pinned
+#endif
+    return sched_getcpu();
+  }();
+  return cpu;
+}
+}  // namespace
+
+OneCpu::OneCpu() {
+  const int cpu = chosen_cpu();
+  if (cpu < 0 || sched_getaffinity(0, sizeof(saved_), &saved_) != 0) return;
+  cpu_set_t one;
+  CPU_ZERO(&one);
+  CPU_SET(cpu, &one);
+  pinned_ = sched_setaffinity(0, sizeof(one), &one) == 0;
+}
+OneCpu::~OneCpu() {
+  if (pinned_) sched_setaffinity(0, sizeof(saved_), &saved_);
+}
+int OneCpu::cpu() { return chosen_cpu(); }
 
 namespace {
 
@@ -101,7 +129,8 @@ std::string conditions() {
   std::ostringstream o;
   o << "Load average at the start: " << fixed(load[0], 2) << ", " << fixed(load[1], 2) << ", " << fixed(load[2], 2)
     << " on " << std::thread::hardware_concurrency() << " hardware threads; OMP_WAIT_POLICY "
-    << (policy ? policy : "unset (libgomp default: spin, then sleep)") << "; best of 3 runs per figure.";
+    << (policy ? policy : "unset (libgomp default: spin, then sleep)") << "; best of 3 runs per figure; one-thread "
+    << "rates pinned to CPU " << OneCpu::cpu() << " (both sides of every one-thread ratio on the same CPU).";
   return o.str();
 }
 
@@ -129,11 +158,15 @@ std::string run_scaling(const SpeedOptions& opt) {
     if (Status s = load_world("face", {"scene.refine=" + std::to_string(r)}, &w); !s) throw UsageError{s.message};
     const FaceModel& m = w.model;
     const Matrix3X x0 = displaced(m, 0.01);
-    const PhysfaceRun one = run_physface(m, w.scene.sim, x0, 1, min_seconds, check_steps);
+    PhysfaceRun one;
+    {
+      OneCpu pin;
+      one = run_physface(m, w.scene.sim, x0, 1, min_seconds, check_steps);
+    }
     const PhysfaceRun two = run_physface(m, w.scene.sim, x0, 2, min_seconds, check_steps);
     const bool same = bit_identical(one.after, two.after);
     const bool parallel = !m.force_layout.parts.empty();
-    for (const PhysfaceRun* run : {&one, &two}) {
+    for (const PhysfaceRun* run : {static_cast<const PhysfaceRun*>(&one), &two}) {
       const int threads = run == &one ? 1 : 2;
       const double ns = ns_per_spring(run->steps_per_s, m.n_springs);
       if (threads == 1) ns_min = std::min(ns_min, ns), ns_max = std::max(ns_max, ns);
@@ -185,12 +218,10 @@ std::string run_peers(const SpeedOptions& opt) {
     struct Row { std::string method; double rate; };
     std::vector<Row> rows;
     const int check = 50;
+    // the one-thread rates on one CPU (see OneCpu), the two-thread run on both
+    std::unique_ptr<OneCpu> pin = std::make_unique<OneCpu>();
     const PhysfaceRun one = run_physface(m, w.scene.sim, x0, 1, min_seconds, check);
     rows.push_back({"physface rk2, 1 thread", one.steps_per_s});
-    const PhysfaceRun two = run_physface(m, w.scene.sim, x0, 2, min_seconds, check);
-    rows.push_back({std::string("physface rk2, 2 threads") + (m.force_layout.parts.empty() ? " (below threshold: 1 used)" : "") +
-                        (bit_identical(one.after, two.after) ? "" : " DIFFERENT RESULT"),
-                    two.steps_per_s});
     // the plain reference computes the same physics: check it, then time it
     double ref_dev = 0;
     {
@@ -210,6 +241,12 @@ std::string run_peers(const SpeedOptions& opt) {
     } else {
       std::cout << "peers: " << bullet_description() << "\n";
     }
+    pin.reset();
+    const PhysfaceRun two = run_physface(m, w.scene.sim, x0, 2, min_seconds, check);
+    rows.insert(rows.begin() + 1,
+                {std::string("physface rk2, 2 threads") + (m.force_layout.parts.empty() ? " (below threshold: 1 used)" : "") +
+                     (bit_identical(one.after, two.after) ? "" : " DIFFERENT RESULT"),
+                 two.steps_per_s});
     for (const Row& r : rows) {
       const double ns = ns_per_spring(r.rate, m.n_springs);
       csv << z.name << "," << m.n_nodes << "," << m.n_springs << ",\"" << r.method << "\"," << r.rate << "," << ns << ","
@@ -226,6 +263,7 @@ std::string run_peers(const SpeedOptions& opt) {
     const int n_check = 500;
     Matrix3X x_double;
     double rate_double = 0;
+    OneCpu pin_precision;
     for (bool single : {false, true}) {
       auto solver = make_precision_rk2(m, x0, single);
       for (int k = 0; k < n_check; ++k) solver->step(dt);

@@ -1,9 +1,30 @@
 #pragma once
 // Speed suites of `physface bench`: scaling with refinement on 1 and 2 threads, and the peers
 // (plain reference RK2, Bullet btSoftBody, float vs double) on identical box lattices.
+#include <sched.h>
+
 #include <string>
 
 namespace physface {
+
+/// Keeps the calling thread on one CPU while it lives, the same CPU for every instance in the
+/// process (the one the first ran on). This VM's two vCPUs measured up to 1.4x apart in speed at
+/// the same moment, and which one is slower changes (the host's other tenants), so the two sides
+/// of a one-thread ratio must run on the same CPU. The OpenMP helper thread is started first,
+/// unpinned, so two-thread runs outside an instance still get both CPUs.
+class OneCpu {
+ public:
+  OneCpu();
+  ~OneCpu();
+  OneCpu(const OneCpu&) = delete;
+  OneCpu& operator=(const OneCpu&) = delete;
+  /// The CPU, or -1 where pinning failed (then nothing is pinned).
+  static int cpu();
+
+ private:
+  cpu_set_t saved_;
+  bool pinned_ = false;
+};
 
 struct SpeedOptions {
   bool quick = false;

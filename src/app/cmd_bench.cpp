@@ -93,6 +93,7 @@ Runner add_bench(CLI::App& app) {
       opt.integrator = Integrator::rk2_midpoint;
       auto* row = &rows.emplace_back(Row{c->name, "physface rk2", 0, 0, m.n_springs});
       benchmark::RegisterBenchmark(("rk2/" + c->name).c_str(), [&m, opt, row](benchmark::State& st) {
+        OneCpu pin;  // the same CPU as the reference (see OneCpu)
         SimState s = make_rest_state(m);
         // a non-trivial state: small deterministic displacement of every mobile node
         for (Index n : m.mobile_nodes) s.x.col(n) += 0.01 * Vec3(std::sin(n), std::cos(1.3 * n), std::sin(0.7 * n));
@@ -109,6 +110,7 @@ Runner add_bench(CLI::App& app) {
       });
       auto* ref_row = &rows.emplace_back(Row{c->name, "plain reference rk2", 0, 0, m.n_springs});
       benchmark::RegisterBenchmark(("reference_rk2/" + c->name).c_str(), [&m, opt, ref_row](benchmark::State& st) {
+        OneCpu pin;
         ReferenceRk2 ref(m);
         const auto t0 = std::chrono::steady_clock::now();
         for (auto _ : st) ref.step(opt.dt);
