@@ -254,8 +254,50 @@ ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std:
   const auto sink = static_cast<std::uint32_t>(4 * sink_node);
   auto off = [](Index node) { return static_cast<std::uint32_t>(4 * node); };
 
-  // cells
-  const std::vector<Cell> cells = find_cells(m, spring_used, volume_used);
+  // spring classes (class 0 inert): the cells hold one class per spring role, the fans and the
+  // plain list a class id per slot (see ForceLayout). Knee ratios
+  // within 1e-12 of each other are one class (knee = strain_knee * rest, so the ratio of the
+  // stored values scatters in the last bits); the kernels recompute knee = ratio * rest.
+  std::vector<std::array<Real, 3>> classes{{0.0, 0.0, 0.0}};
+  auto class_of = [&](Index k) -> std::uint32_t {
+    const Real rest = m.spring_rest[k];
+    const Real ratio = rest > 0 ? m.spring_knee[k] / rest : 0.0;
+    for (std::size_t c = 1; c < classes.size(); ++c)
+      if (classes[c][0] == m.spring_alpha[k] && classes[c][1] == m.spring_beta[k] &&
+          std::abs(classes[c][2] - ratio) <= 1e-12 * std::max<Real>(1.0, std::abs(ratio)))
+        return static_cast<std::uint32_t>(c);
+    classes.push_back({m.spring_alpha[k], m.spring_beta[k], ratio});
+    return static_cast<std::uint32_t>(classes.size() - 1);
+  };
+  // cells: those whose nine springs have the layout's class for each role (the first cell's); the
+  // others give their springs and elements back to the generic lists
+  std::vector<Cell> cells = find_cells(m, spring_used, volume_used);
+  {
+    std::array<std::uint32_t, 9> role{};
+    std::array<bool, 9> role_set{};
+    std::vector<Cell> kept;
+    for (const Cell& c : cells) {
+      bool fits = true;
+      for (int k = 0; k < 9 && fits; ++k)
+        if (c.spring[k] >= 0) {
+          const std::uint32_t cls = class_of(c.spring[k]);
+          if (!role_set[k]) role_set[k] = true, role[k] = cls;
+          fits = role[k] == cls;
+        }
+      if (fits) {
+        kept.push_back(c);
+        continue;
+      }
+      for (Index sk : c.spring)
+        if (sk >= 0) spring_used[sk] = 0;
+      volume_used[c.tet] = volume_used[c.prism] = 0;
+    }
+    cells = std::move(kept);
+    for (int k = 0; k < 9; ++k) {
+      const auto& cl = classes[role_set[k] ? role[k] : 0];
+      L.cell_alpha[k] = cl[0], L.cell_beta[k] = cl[1], L.cell_knee_ratio[k] = cl[2];
+    }
+  }
   {
     const auto n = static_cast<Index>(cells.size());
     const auto order = window_order(
@@ -279,29 +321,15 @@ ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std:
       for (int a = 0; a < 7; ++a) o[a * B] = off(nodes[a]);
       for (int k = 0; k < 9; ++k) {
         const Index sk = c.spring[k];
-        if (sk < 0) continue;  // inert: rest = alpha = beta = knee = 0 gives no force
-        const Real params[4] = {m.spring_rest[sk], m.spring_alpha[sk], m.spring_beta[sk], m.spring_knee[sk]};
-        for (int j = 0; j < 4; ++j) row[(4 * k + j) * B] = params[j];
+        if (sk < 0) continue;  // an inert edge: "on" stays 0
+        row[k * B] = m.spring_rest[sk];
+        if (k >= 6) row[(k + 3) * B] = 1.0;
       }
-      element_terms(t, &row[36 * B], &row[37 * B]);
-      element_terms(p, &row[38 * B], &row[39 * B]);
+      element_terms(t, &row[12 * B], &row[13 * B]);
+      element_terms(p, &row[14 * B], &row[15 * B]);
     }
   }
 
-  // spring classes of the springs left for the fans and the plain list (class 0 inert). Knee ratios
-  // within 1e-12 of each other are one class (knee = strain_knee * rest, so the ratio of the
-  // stored values scatters in the last bits); the kernels recompute knee = ratio * rest.
-  std::vector<std::array<Real, 3>> classes{{0.0, 0.0, 0.0}};
-  auto class_of = [&](Index k) -> std::uint32_t {
-    const Real rest = m.spring_rest[k];
-    const Real ratio = rest > 0 ? m.spring_knee[k] / rest : 0.0;
-    for (std::size_t c = 1; c < classes.size(); ++c)
-      if (classes[c][0] == m.spring_alpha[k] && classes[c][1] == m.spring_beta[k] &&
-          std::abs(classes[c][2] - ratio) <= 1e-12 * std::max<Real>(1.0, std::abs(ratio)))
-        return static_cast<std::uint32_t>(c);
-    classes.push_back({m.spring_alpha[k], m.spring_beta[k], ratio});
-    return static_cast<std::uint32_t>(classes.size() - 1);
-  };
   std::vector<std::uint32_t> spring_class(static_cast<std::size_t>(m.n_springs), 0);
   for (Index k = 0; k < m.n_springs; ++k)
     if (!spring_used[k]) spring_class[k] = class_of(k);

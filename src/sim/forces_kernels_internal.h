@@ -123,9 +123,16 @@ inline void prism_kernel(const ForceLayout& L, const Real* __restrict x4, Real* 
 // Spring of a cell from d to the node at d + r (parameter rows at q, q + B, ...): d feels +s r, the
 // other end -s r, added into fd and fx.
 template <bool Paper>
-PHYSFACE_KERNEL_INLINE void cell_spring(const Real* __restrict q, const V3& r, V3& fd, V3& fx) {
+PHYSFACE_KERNEL_INLINE P cell_factor(const ForceLayout& L, const Real* __restrict q, int k, const V3& r) {
   constexpr Index B = ForceLayout::kBlock;
-  const P s = spring_factor<Paper>(r, load(q), load(q + B), load(q + 2 * B), load(q + 3 * B));
+  const P rest = load(q + k * B);
+  const P s = spring_factor<Paper>(r, rest, P(L.cell_alpha[k]), P(L.cell_beta[k]), P(L.cell_knee_ratio[k]) * rest);
+  return k >= 6 ? s * load(q + (k + 3) * B) : s;  // edges: times 1 or 0 (inert)
+}
+template <bool Paper>
+PHYSFACE_KERNEL_INLINE void cell_spring(const ForceLayout& L, const Real* __restrict q, int k, const V3& r, V3& fd,
+                                        V3& fx) {
+  const P s = cell_factor<Paper>(L, q, k, r);
   fd = fmadd(s, r, fd);
   fx = fnmadd(s, r, fx);
 }
@@ -154,28 +161,24 @@ inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* _
     if constexpr (kVolume) {  // tetrahedron (a, b, c, d)
       V3 gb, gc, gd;
       const P v6 = tet_grad(Rb, Rc, Rd, gb, gc, gd);
-      const P s = load(q + 36 * B) * (v6 - load(q + 37 * B));
+      const P s = load(q + 12 * B) * (v6 - load(q + 13 * B));
       fb = s * gb, fc = s * gc, fd = s * gd;
     }
     if constexpr (kSprings) {  // d-a, d-b, d-c (a's share comes from the sum at the end)
-      const P s = spring_factor<Paper>(Rd, load(q), load(q + B), load(q + 2 * B), load(q + 3 * B));
-      fd = fnmadd(s, Rd, fd);  // r = a - d = -Rd
-      cell_spring<Paper>(q + 4 * B, Rb - Rd, fd, fb);
-      cell_spring<Paper>(q + 8 * B, Rc - Rd, fd, fc);
+      fd = fnmadd(cell_factor<Paper>(L, q, 0, Rd), Rd, fd);  // r = a - d = -Rd
+      cell_spring<Paper>(L, q, 1, Rb - Rd, fd, fb);
+      cell_spring<Paper>(L, q, 2, Rc - Rd, fd, fc);
       // the triangle's edges a-b, b-c, c-a (slots of edges another cell holds are inert)
-      const Real* qe = q + 24 * B;
-      const P sab = spring_factor<Paper>(Rb, load(qe), load(qe + B), load(qe + 2 * B), load(qe + 3 * B));
-      fb = fnmadd(sab, Rb, fb);
-      cell_spring<Paper>(qe + 4 * B, Rc - Rb, fb, fc);
-      const P sca = spring_factor<Paper>(Rc, load(qe + 8 * B), load(qe + 9 * B), load(qe + 10 * B), load(qe + 11 * B));
-      fc = fnmadd(sca, Rc, fc);  // r = a - c = -Rc
+      fb = fnmadd(cell_factor<Paper>(L, q, 6, Rb), Rb, fb);
+      cell_spring<Paper>(L, q, 7, Rc - Rb, fb, fc);
+      fc = fnmadd(cell_factor<Paper>(L, q, 8, Rc), Rc, fc);  // r = a - c = -Rc
     }
     const V3 R4 = rel(x4, o4, base), R5 = rel(x4, o5, base), R6 = rel(x4, o6, base);
     V3 f4v = zero, f5 = zero, f6 = zero;
     if constexpr (kVolume) {  // prism (a, b, c, fa, fb, fc)
       V3 g[5];
       const P v6 = prism_grad(Rb, Rc, R4, R5, R6, g);
-      const P s = load(q + 38 * B) * (v6 - load(q + 39 * B));
+      const P s = load(q + 14 * B) * (v6 - load(q + 15 * B));
       fb = fmadd(s, g[0], fb), fc = fmadd(s, g[1], fc);
       f4v = s * g[2], f5 = s * g[3], f6 = s * g[4];
     }
@@ -183,9 +186,9 @@ inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* _
     scatter_add(f4, fc, oc);
     sum = fb + fc;
     if constexpr (kSprings) {  // d-fa, d-fb, d-fc
-      cell_spring<Paper>(q + 12 * B, R4 - Rd, fd, f4v);
-      cell_spring<Paper>(q + 16 * B, R5 - Rd, fd, f5);
-      cell_spring<Paper>(q + 20 * B, R6 - Rd, fd, f6);
+      cell_spring<Paper>(L, q, 3, R4 - Rd, fd, f4v);
+      cell_spring<Paper>(L, q, 4, R5 - Rd, fd, f5);
+      cell_spring<Paper>(L, q, 5, R6 - Rd, fd, f6);
     }
     scatter_add(f4, fd, od);
     scatter_add(f4, f4v, o4);

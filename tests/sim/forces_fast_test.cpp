@@ -100,6 +100,26 @@ TEST(FastForces, ManySpringClassesUseTheGatherPathAndStayExact) {
   }
 }
 
+TEST(FastForces, CellsWhoseSpringsDoNotShareTheirRolesClassGoToTheGenericLists) {
+  // the cells keep one alpha, beta and knee ratio per spring role; a cell with a different spring
+  // is left to the fans, plain list, tetrahedra and prisms, and the forces do not change
+  FaceModel m = face().model;
+  const Index cells_before = m.force_layout.cell_slots;
+  for (Index k = 0; k < m.n_springs; k += 97) m.spring_alpha[k] *= 1.5, m.spring_beta[k] *= 1.5;
+  build_force_layout(m);
+  ASSERT_LT(m.force_layout.cell_slots, cells_before);
+  ASSERT_GT(m.force_layout.tet_slots + m.force_layout.prism_slots, 0);
+  const Matrix3X x = perturbed(m, 0.05, 5);
+  const Matrix3X target = Matrix3X::Zero(3, static_cast<Index>(m.drives.size()));
+  const Matrix3X ref = reference_static(m, x, target);
+  for_each_isa([&] {
+    Matrix3X f(3, m.n_nodes);
+    ForceBuffers b = make_force_buffers(m);
+    static_forces(m, x.data(), target.data(), f.data(), b);
+    EXPECT_LT(rel_diff(f, ref), 1e-12);
+  });
+}
+
 TEST(FastForces, FaceModelHasAForceLayoutCoveringEverything) {
   const FaceModel& m = face().model;
   ASSERT_TRUE(m.force_layout.matches(m));

@@ -98,13 +98,17 @@ struct ForceLayout {
   // Stored in packs of kBlock cells, everything of one pack contiguous so that the kernel reaches
   // it from one pointer at fixed offsets (few live registers, no spills): node slot a (0..6) of
   // cell e at cell_o[(e / kBlock * 7 + a) * kBlock + e % kBlock], row r of its parameters at
-  // cell_param[(e / kBlock * kCellRows + r) * kBlock + e % kBlock]: rows 4k..4k+3 hold spring k's
-  // rest, alpha, beta, knee (k = 0..8 in the order above), rows 36..39 the tetrahedron's scale and
-  // 6 V0, then the prism's. Springs and elements in cells are not listed below.
-  static constexpr int kCellRows = 40;
+  // cell_param[(e / kBlock * kCellRows + r) * kBlock + e % kBlock]: rows 0..8 the rest lengths of
+  // springs 0..8 in the order above, rows 9..11 1 or 0 (the edge springs 6..8 present or inert),
+  // rows 12..15 the tetrahedron's scale and 6 V0, then the prism's. Every cell's spring k has
+  // alpha, beta and knee / rest of cell_alpha[k] etc. (cells that do not fit are left to the
+  // generic lists): 128 bytes of parameters per cell instead of 320, the stream that bounds large
+  // models. Springs and elements in cells are not listed below.
+  static constexpr int kCellRows = 16;
   Index cell_slots = 0;
   AlignedVector<std::uint32_t> cell_o;
   AlignedVector<Real> cell_param;
+  std::array<Real, 9> cell_alpha{}, cell_beta{}, cell_knee_ratio{};
   // fans: groups of four springs sharing their first node (the rest of the muscle layer's
   // fascia -> bone springs): fan_oi[g] for group g = slot / 4, fan_oj and parameters per slot;
   // the arrays hold kBlock more inert slots than fan_slots (read ahead by the pipelined loops)
