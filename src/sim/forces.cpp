@@ -68,6 +68,7 @@
 #include <cmath>
 #include <cstdint>
 #include <map>
+#include <tuple>
 #include <unordered_map>
 #include <vector>
 
@@ -256,18 +257,18 @@ ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std:
 
   // spring classes (class 0 inert): the cells hold one class per spring role, the fans and the
   // plain list a class id per slot (see ForceLayout). Knee ratios
-  // within 1e-12 of each other are one class (knee = strain_knee * rest, so the ratio of the
-  // stored values scatters in the last bits); the kernels recompute knee = ratio * rest.
+  // equal to 1e-12 are one class (knee = strain_knee * rest, so the ratio of the stored values
+  // scatters in the last bits); the kernels recompute knee = ratio * rest with the class's first
+  // ratio. Looked up in a map: a model may give every spring its own parameters.
   std::vector<std::array<Real, 3>> classes{{0.0, 0.0, 0.0}};
+  std::map<std::tuple<Real, Real, long long>, std::uint32_t> class_ids;
   auto class_of = [&](Index k) -> std::uint32_t {
     const Real rest = m.spring_rest[k];
     const Real ratio = rest > 0 ? m.spring_knee[k] / rest : 0.0;
-    for (std::size_t c = 1; c < classes.size(); ++c)
-      if (classes[c][0] == m.spring_alpha[k] && classes[c][1] == m.spring_beta[k] &&
-          std::abs(classes[c][2] - ratio) <= 1e-12 * std::max<Real>(1.0, std::abs(ratio)))
-        return static_cast<std::uint32_t>(c);
-    classes.push_back({m.spring_alpha[k], m.spring_beta[k], ratio});
-    return static_cast<std::uint32_t>(classes.size() - 1);
+    const auto [it, added] = class_ids.try_emplace({m.spring_alpha[k], m.spring_beta[k], std::llround(ratio * 1e12)},
+                                                   static_cast<std::uint32_t>(classes.size()));
+    if (added) classes.push_back({m.spring_alpha[k], m.spring_beta[k], ratio});
+    return it->second;
   };
   // cells: those whose nine springs have the layout's class for each role (the first cell's); the
   // others give their springs and elements back to the generic lists
@@ -544,6 +545,7 @@ ForceBuffers make_force_buffers(const FaceModel& model) {
 //   drives(...)                         muscle drive springs into f4
 //   copy_out(f4, f, n, add)             AoS4 -> xyz-interleaved, assigned or added; clears f4[0, 4n)
 //   accel_out(...)                      f = f4 and a = (f - gamma v) / m in one pass; clears f4[0, 4n)
+//   rk2_first(...), rk2_second(...)     the RK2 midpoint updates fused into that pass (f4 + f4b)
 // (the sink nodes after the n real ones are cleared by the callers: node ranges can run in parallel)
 // =====================================================================================================
 
@@ -901,23 +903,30 @@ void copy_out(Real* __restrict f4, Real* __restrict f, Index n, bool add) {
   std::fill(f4 + 4 * tail, f4 + 4 * n, 0.0);  // the tail nodes (the caller clears the sinks)
 }
 
+// per-node inverse mass or damping spread over the twelve coordinates of four nodes:
+// n0 n0 n0 n1 | n1 n1 n2 n2 | n2 n3 n3 n3
+PHYSFACE_KERNEL_INLINE void spread4(const Real* p, __m256d* o) {
+  const __m256d w = _mm256_loadu_pd(p);
+  o[0] = _mm256_permute4x64_pd(w, 0x40), o[1] = _mm256_permute4x64_pd(w, 0xA5), o[2] = _mm256_permute4x64_pd(w, 0xFE);
+}
+
+// a = w (f - gamma v) for twelve coordinates (the scalar passes' arithmetic, operation by operation)
+PHYSFACE_KERNEL_INLINE __m256d accel4(__m256d w, __m256d g, __m256d f, __m256d vel) {
+  return _mm256_mul_pd(w, _mm256_sub_pd(f, _mm256_mul_pd(g, vel)));
+}
+
 void accel_out(const Real* __restrict inv_m, const Real* __restrict gamma, Real* __restrict f4,
                const Real* __restrict vel, Real* __restrict f, Real* __restrict a, Index n) {
   Index v = 0;
   for (; v + 4 <= n; v += 4) {
-    __m256d o[3];
+    __m256d o[3], ws[3], gs[3];
     take4(f4 + 4 * v, o);
-    // per-node inverse mass and damping spread over the twelve coordinates: n0 n0 n0 n1 | n1 n1 n2 n2 | n2 n3 n3 n3
-    const __m256d w = _mm256_loadu_pd(inv_m + v), g = _mm256_loadu_pd(gamma + v);
-    const __m256d ws[3] = {_mm256_permute4x64_pd(w, 0x40), _mm256_permute4x64_pd(w, 0xA5),
-                           _mm256_permute4x64_pd(w, 0xFE)};
-    const __m256d gs[3] = {_mm256_permute4x64_pd(g, 0x40), _mm256_permute4x64_pd(g, 0xA5),
-                           _mm256_permute4x64_pd(g, 0xFE)};
+    spread4(inv_m + v, ws);
+    spread4(gamma + v, gs);
     for (int k = 0; k < 3; ++k) {
       const Index i = 3 * v + 4 * k;
       _mm256_storeu_pd(f + i, o[k]);
-      const __m256d damp = _mm256_mul_pd(gs[k], _mm256_loadu_pd(vel + i));
-      _mm256_storeu_pd(a + i, _mm256_mul_pd(ws[k], _mm256_sub_pd(o[k], damp)));
+      _mm256_storeu_pd(a + i, accel4(ws[k], gs[k], o[k], _mm256_loadu_pd(vel + i)));
     }
   }
   const Index tail = v;
@@ -940,11 +949,6 @@ PHYSFACE_KERNEL_INLINE void xyz_to_aos4(const __m256d* i, Real* __restrict x4) {
   _mm256_store_pd(x4 + 12, _mm256_blend_pd(_mm256_permute4x64_pd(i[2], 0xF9), zero, 8));                // x3 y3 z3
 }
 
-// per-node inverse mass or damping spread over the twelve coordinates of four nodes
-PHYSFACE_KERNEL_INLINE void spread4(const Real* p, __m256d* o) {
-  const __m256d w = _mm256_loadu_pd(p);
-  o[0] = _mm256_permute4x64_pd(w, 0x40), o[1] = _mm256_permute4x64_pd(w, 0xA5), o[2] = _mm256_permute4x64_pd(w, 0xFE);
-}
 
 // four AoS4 nodes of f4 (+ f4b) as twelve xyz-interleaved doubles; both left zero
 PHYSFACE_KERNEL_INLINE void take4(Real* __restrict f4, Real* __restrict f4b, __m256d* o) {
@@ -972,8 +976,7 @@ void rk2_first(const Real* __restrict inv_m, const Real* __restrict gamma, Real*
     spread4(gamma + k, gs);
     for (int c = 0; c < 3; ++c) {
       const Index i = 3 * k + 4 * c;
-      const __m256d vel = _mm256_loadu_pd(v + i);
-      const __m256d a = _mm256_mul_pd(ws[c], _mm256_sub_pd(o[c], _mm256_mul_pd(gs[c], vel)));
+      const __m256d vel = _mm256_loadu_pd(v + i), a = accel4(ws[c], gs[c], o[c], vel);
       x1[c] = _mm256_add_pd(_mm256_loadu_pd(x + i), _mm256_mul_pd(hv, vel));
       _mm256_storeu_pd(v1 + i, _mm256_add_pd(vel, _mm256_mul_pd(hv, a)));
     }
@@ -993,8 +996,7 @@ void rk2_second(const Real* __restrict inv_m, const Real* __restrict gamma, Real
     spread4(gamma + k, gs);
     for (int c = 0; c < 3; ++c) {
       const Index i = 3 * k + 4 * c;
-      const __m256d vel = _mm256_loadu_pd(v1 + i);
-      const __m256d a = _mm256_mul_pd(ws[c], _mm256_sub_pd(o[c], _mm256_mul_pd(gs[c], vel)));
+      const __m256d vel = _mm256_loadu_pd(v1 + i), a = accel4(ws[c], gs[c], o[c], vel);
       _mm256_storeu_pd(x + i, _mm256_add_pd(_mm256_loadu_pd(x + i), _mm256_mul_pd(hv, vel)));
       _mm256_storeu_pd(v + i, _mm256_add_pd(_mm256_loadu_pd(v + i), _mm256_mul_pd(hv, a)));
     }
@@ -1317,10 +1319,6 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
   Real* f4b = b.f4_second.data();
   Real* x4 = b.x4.data();
   const auto& parts = m.force_layout.parts;
-  auto start = [&](int p) {
-    if (xs[p]) start_nodes(m, xs[p], x4, f4, 0, n);
-    else if (m.has_gravity) start_nodes(m, nullptr, nullptr, f4, 0, n);
-  };
   auto half = [&](int h) { run_layout(k, parts[h], m.spring_law, 3, x4, h == 0 ? f4 : f4b); };
   // the input pass of one half's nodes (run by the thread that then runs that half: its positions
   // stay in that core's cache)
@@ -1412,8 +1410,9 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
   }
 #endif
   for (int p = 0; p < n_passes; ++p) {
-    start(p);
+    start_half(p, 0);
     half(0);
+    start_half(p, 1);
     half(1);
     cut_and_drives();
     finish(p, 0, n);

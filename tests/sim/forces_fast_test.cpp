@@ -69,12 +69,7 @@ TEST(FastForces, ManySpringClassesUseTheGatherPathAndStayExact) {
   // the fans and plain list look their parameters up in a class table: the face and the box lattice
   // have a handful of classes (register permutes); a model with a different stiffness on every
   // spring has thousands (gathers). Both laws, every instruction-set path.
-  BoxLatticeSpec spec;
-  spec.nx = 6; spec.ny = 5; spec.nz = 4;
-  spec.fixed = "bottom";
-  spec.springs = {2.0, 20.0, 0.05, 0.0};
-  FaceModel m;
-  ASSERT_TRUE(build_box_lattice(spec, m).ok);
+  FaceModel m = test::spring_box(6, 5, 4);
   ASSERT_LE(m.force_layout.n_classes, 8);
   std::mt19937 rng(7);
   std::uniform_real_distribution<Real> u(0.5, 1.5);

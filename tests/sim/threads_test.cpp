@@ -14,6 +14,7 @@
 #include "physface/app/session.h"
 #include "physface/sim/forces.h"
 #include "physface/sim/step.h"
+#include "support/fixtures.h"
 
 // operator new counts its calls (this replacement serves the whole test binary)
 namespace {
@@ -42,15 +43,7 @@ const World& refined_face() {
 }
 
 // a box lattice (springs only, fans and plain lists) above the threshold
-FaceModel big_lattice() {
-  BoxLatticeSpec spec;
-  spec.nx = 24; spec.ny = 10; spec.nz = 24;
-  spec.fixed = "bottom";
-  spec.springs = {2.0, 20.0, 0.05, 0.0};
-  FaceModel m;
-  EXPECT_TRUE(build_box_lattice(spec, m).ok);
-  return m;
-}
+FaceModel big_lattice() { return test::spring_box(24, 10, 24); }
 
 SimState start(const FaceModel& m, const MuscleRig* rig) {
   SimState s = make_rest_state(m);

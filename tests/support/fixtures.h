@@ -3,6 +3,8 @@
 #include "physface/model/face_model.h"
 #include "physface/sim/sim_state.h"
 
+#include <stdexcept>
+
 namespace physface::test {
 
 /// A model from explicit nodes (fixed where inv_mass 0) and springs, no surface.
@@ -35,6 +37,19 @@ inline FaceModel make_model(const std::vector<Vec3>& nodes, const std::vector<bo
   m.gravity = gravity;
   m.has_gravity = gravity.squaredNorm() > 0;
   m.n_surface = 0;
+  return m;
+}
+
+/// A box lattice of springs only (hexahedra with cross-struts, bottom layer fixed; alpha 2,
+/// beta 20, strain knee 0.05, no volume terms): fans and plain spring lists, no cells.
+inline FaceModel spring_box(Index nx, Index ny, Index nz) {
+  BoxLatticeSpec spec;
+  spec.nx = nx, spec.ny = ny, spec.nz = nz;
+  spec.fixed = "bottom";
+  spec.springs = {2.0, 20.0, 0.05, 0.0};
+  FaceModel m;
+  const Status s = build_box_lattice(spec, m);
+  if (!s.ok) throw std::runtime_error(s.message);
   return m;
 }
 
