@@ -15,6 +15,12 @@
 //   minus the sum of the others (translation invariance). On the face: 852 cells holding all
 //   volume elements and 6,434 of the 9,546 springs (5,112 from d, 1,322 edges); fusing the prism
 //   in measured faster than a separate prism pass (24.9 vs 28.1 us per evaluation).
+// * Offset runs: springs joining nodes i and i + d for a range of consecutive i (every spring of
+//   the box lattice, the face's fascia -> bone columns) are evaluated from a structure-of-arrays
+//   copy of their nodes with contiguous loads: no gathers, transposes or scatters per spring, a
+//   run's parameters in registers. On the 6,454-spring box lattice one RK2 step went 22.2 -> 17.7
+//   us (1.25x), on the 99,992-spring one 400 -> 307 us (1.30x; there the node and rest-length
+//   streams exceed the L2); measured in alternating runs pinned to one CPU.
 // * Fans: the remaining springs (the muscle layer, fascia -> bone, ~6.6 per fascia node) are
 //   grouped four at a time around a shared node, whose position is loaded once and whose four
 //   forces are summed before one update (2,676 springs on the face; ~3% faster per evaluation).
@@ -244,6 +250,82 @@ std::vector<Cell> find_cells(const FaceModel& m, std::vector<char>& spring_used,
 
 namespace {
 
+// Offset runs (see ForceLayout::runs): the unused springs grouped by d = j - i (i < j), each
+// group's i sorted and cut where two consecutive i lie more than kMaxGap apart; a piece becomes a
+// run if it holds at least kMinSprings springs and fills at least kMinFill of its slots (the
+// others stay for the fans and the plain list). A second spring on the same (i, d) stays too.
+void build_offset_runs(const FaceModel& m, const std::vector<std::uint32_t>& spring_class,
+                       std::vector<char>& spring_used, ForceLayout& L) {
+  constexpr Index kMaxGap = 8, kMinSprings = 16, B = ForceLayout::kBlock;
+  constexpr double kMinFill = 0.6;
+  std::map<std::pair<Index, std::uint32_t>, std::vector<std::pair<Index, Index>>> by_offset;  // (d, class) -> (i, spring)
+  for (Index k = 0; k < m.n_springs; ++k) {
+    if (spring_used[k] || m.spring_i[k] == m.spring_j[k]) continue;
+    const Index i = std::min(m.spring_i[k], m.spring_j[k]), j = std::max(m.spring_i[k], m.spring_j[k]);
+    by_offset[{j - i, spring_class[k]}].emplace_back(i, k);
+  }
+  struct Piece {
+    Index d;
+    std::uint32_t cls;
+    std::vector<std::pair<Index, Index>> springs;  // (i, spring), i ascending and distinct
+  };
+  std::vector<Piece> pieces;
+  for (auto& [key, list] : by_offset) {
+    std::sort(list.begin(), list.end());
+    Piece cur{key.first, key.second, {}};
+    auto close = [&] {
+      const Index span = cur.springs.empty() ? 0 : cur.springs.back().first - cur.springs.front().first + 1;
+      const Index slots = (span + B - 1) / B * B;
+      if (static_cast<Index>(cur.springs.size()) >= kMinSprings &&
+          static_cast<double>(cur.springs.size()) >= kMinFill * static_cast<double>(slots))
+        pieces.push_back(cur);
+      cur.springs.clear();
+    };
+    for (const auto& [i, k] : list) {
+      if (!cur.springs.empty() && i == cur.springs.back().first) continue;  // a duplicate (i, d)
+      if (!cur.springs.empty() && i - cur.springs.back().first > kMaxGap) close();
+      cur.springs.emplace_back(i, k);
+    }
+    close();
+  }
+  if (pieces.empty()) return;
+  Index lo = m.n_nodes, hi = 0;
+  for (const Piece& p : pieces) {
+    lo = std::min(lo, p.springs.front().first);
+    hi = std::max(hi, p.springs.back().first + p.d + 1);
+  }
+  L.run_window_lo = lo;
+  std::vector<char> touched(static_cast<std::size_t>(hi - lo), 0);
+  Index slots_total = 0;
+  for (const Piece& p : pieces) {
+    // the first slot rounded down to a whole pack of the window: the loads and stores of the
+    // runs' first ends are then aligned (2-3% faster on the box lattice than splitting cache lines)
+    const Index first = lo + (p.springs.front().first - lo) / B * B, span = p.springs.back().first - first + 1;
+    ForceLayout::OffsetRun r{slots_total, (span + B - 1) / B * B, first - lo, p.d, p.cls};
+    L.runs.push_back(r);
+    slots_total += r.slots;
+    L.run_window = std::max(L.run_window, r.lo + r.slots + r.d);
+  }
+  L.run_rest.assign(static_cast<std::size_t>(slots_total + B), 0.0);  // + one inert pack: the look-ahead
+  L.run_on.assign(static_cast<std::size_t>(slots_total / B + 1), 0);
+  for (std::size_t q = 0; q < pieces.size(); ++q) {
+    const ForceLayout::OffsetRun& r = L.runs[q];
+    for (const auto& [i, k] : pieces[q].springs) {
+      const Index s = r.first_slot + (i - lo - r.lo);
+      L.run_rest[s] = m.spring_rest[k];
+      L.run_on[s / B] |= static_cast<std::uint8_t>(1u << (s % B));
+      touched[i - lo] = touched[i - lo + r.d] = 1;
+      spring_used[k] = 1;
+      ++L.run_springs;
+    }
+  }
+  for (Index w = 0; w < hi - lo; ++w) {
+    if (!touched[w]) continue;
+    if (!L.run_nodes.empty() && L.run_nodes.back() == lo + w) ++L.run_nodes.back();
+    else L.run_nodes.insert(L.run_nodes.end(), {lo + w, lo + w + 1});
+  }
+}
+
 // The layout of the springs and elements not yet marked used (the others belong to another part),
 // padding slots pointing at sink node `sink_node`.
 ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std::vector<char> volume_used,
@@ -339,6 +421,8 @@ ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std:
   L.class_alpha.assign(table, 0.0), L.class_beta.assign(table, 0.0), L.class_knee_ratio.assign(table, 0.0);
   for (std::size_t c = 0; c < classes.size(); ++c)
     L.class_alpha[c] = classes[c][0], L.class_beta[c] = classes[c][1], L.class_knee_ratio[c] = classes[c][2];
+
+  build_offset_runs(m, spring_class, spring_used, L);
 
   // fans of four springs around a shared node, taken greedily from the best-connected nodes; the
   // remainder (fewer than four per node) stays in the plain list
@@ -527,12 +611,26 @@ void build_force_layout(FaceModel& m) {
   m.force_layout = std::move(top);
 }
 
+namespace {
+// one offset-run buffer per layout (the whole one, or parts 0, 1, 2), empty where it has no runs
+void size_run_buffers(ForceBuffers& b, const FaceModel& m) {
+  const ForceLayout& top = m.force_layout;
+  const std::size_t n = top.parts.empty() ? 1 : top.parts.size();
+  if (b.run_soa.size() < n) b.run_soa.resize(n);
+  for (std::size_t p = 0; p < n; ++p) {
+    const auto size = static_cast<std::size_t>((top.parts.empty() ? top : top.parts[p]).run_buffer_size());
+    if (b.run_soa[p].size() < size) b.run_soa[p].assign(size, 0.0);
+  }
+}
+}  // namespace
+
 ForceBuffers make_force_buffers(const FaceModel& model) {
   ForceBuffers b;
   const auto size = static_cast<std::size_t>(4 * (model.n_nodes + model.force_layout.n_sinks()));
   b.x4.assign(size, 0.0);
   b.f4.assign(size, 0.0);
   if (!model.force_layout.parts.empty()) b.f4_second.assign(size, 0.0);
+  size_run_buffers(b, model);
   return b;
 }
 
@@ -552,6 +650,7 @@ ForceBuffers make_force_buffers(const FaceModel& model) {
 namespace {
 
 #define PHYSFACE_KERNEL_INLINE inline __attribute__((always_inline))
+#define PHYSFACE_KERNEL_INLINE_LAMBDA __attribute__((always_inline))
 
 // ---------------------------------------------------------------- portable scalar code, same layout
 namespace k_scalar {
@@ -581,6 +680,13 @@ PHYSFACE_KERNEL_INLINE void scatter_add(Real* f4, const V3& g, const std::uint32
   f4[o[0]] += g.x;
   f4[o[0] + 1] += g.y;
   f4[o[0] + 2] += g.z;
+}
+inline P loadu(const Real* p) { return *p; }
+inline P only_on(const std::uint8_t* on, Index s, P f) { return (on[s / 8] >> (s % 8)) & 1 ? f : 0.0; }
+inline void storeu(Real* p, P a) { *p = a; }
+PHYSFACE_KERNEL_INLINE V3 soa_nodes(const Real* x4, Index v) { return {x4[4 * v], x4[4 * v + 1], x4[4 * v + 2]}; }
+PHYSFACE_KERNEL_INLINE void add_nodes(Real* f4, Index v, const V3& g) {
+  f4[4 * v] += g.x, f4[4 * v + 1] += g.y, f4[4 * v + 2] += g.z;
 }
 
 #include "sim/forces_kernels_internal.h"
@@ -755,6 +861,23 @@ PHYSFACE_KERNEL_INLINE void scatter_add(Real* f4, const V3& g, const std::uint32
   add4(f4 + o[1], _mm256_permute2f128_pd(t1, t3, 0x20));
   add4(f4 + o[2], _mm256_permute2f128_pd(t0, t2, 0x31));
   add4(f4 + o[3], _mm256_permute2f128_pd(t1, t3, 0x31));
+}
+inline P loadu(const Real* p) { return _mm256_loadu_pd(p); }
+// the four slots' bits as a lane mask (bit k set -> lane k all ones), ANDed with f
+inline P only_on(const std::uint8_t* on, Index s, P f) {
+  const __m256i bit = _mm256_set_epi64x(8, 4, 2, 1);
+  const __m256i m = _mm256_set1_epi64x((on[s / 8] >> (s % 8)) & 15);
+  return _mm256_and_pd(f.v, _mm256_castsi256_pd(_mm256_cmpeq_epi64(_mm256_and_si256(m, bit), bit)));
+}
+inline void storeu(Real* p, P a) { _mm256_storeu_pd(p, a.v); }
+PHYSFACE_KERNEL_INLINE V3 soa_nodes(const Real* x4, Index v) {
+  const Real* p = x4 + 4 * v;
+  return to_soa(_mm256_load_pd(p), _mm256_load_pd(p + 4), _mm256_load_pd(p + 8), _mm256_load_pd(p + 12));
+}
+PHYSFACE_KERNEL_INLINE void add_nodes(Real* f4, Index v, const V3& g) {
+  const auto o0 = static_cast<std::uint32_t>(4 * v);
+  const std::uint32_t o[4] = {o0, o0 + 4, o0 + 8, o0 + 12};
+  scatter_add(f4, g, o);
 }
 
 #include "sim/forces_kernels_internal.h"
@@ -1100,6 +1223,18 @@ PHYSFACE_KERNEL_INLINE void scatter_add(Real* f4, const V3& g, const std::uint32
   add_pair(f4, _mm512_permutex2var_pd(a, hi, c), o[4], o[6]);
   add_pair(f4, _mm512_permutex2var_pd(b, hi, d), o[5], o[7]);
 }
+inline P loadu(const Real* p) { return _mm512_loadu_pd(p); }
+inline P only_on(const std::uint8_t* on, Index s, P f) { return _mm512_maskz_mov_pd(on[s / 8], f.v); }
+inline void storeu(Real* p, P a) { _mm512_storeu_pd(p, a.v); }
+PHYSFACE_KERNEL_INLINE V3 soa_nodes(const Real* x4, Index v) {
+  const Real* p = x4 + 4 * v;
+  return to_soa(_mm512_loadu_pd(p), _mm512_loadu_pd(p + 8), _mm512_loadu_pd(p + 16), _mm512_loadu_pd(p + 24));
+}
+PHYSFACE_KERNEL_INLINE void add_nodes(Real* f4, Index v, const V3& g) {
+  const auto o0 = static_cast<std::uint32_t>(4 * v);
+  const std::uint32_t o[8] = {o0, o0 + 4, o0 + 8, o0 + 12, o0 + 16, o0 + 20, o0 + 24, o0 + 28};
+  scatter_add(f4, g, o);
+}
 
 #include "sim/forces_kernels_internal.h"
 
@@ -1192,6 +1327,8 @@ struct Kernels {
   void (*springs_paper)(const ForceLayout&, const Real*, Real*);
   void (*fans_continuous)(const ForceLayout&, const Real*, Real*);
   void (*fans_paper)(const ForceLayout&, const Real*, Real*);
+  void (*runs_continuous)(const ForceLayout&, const Real*, Real*, Real*);
+  void (*runs_paper)(const ForceLayout&, const Real*, Real*, Real*);
   void (*cells[2][4])(const ForceLayout&, const Real*, Real*);  // [paper][parts: 1 springs, 2 volume, 3 both]
   void (*tets)(const ForceLayout&, const Real*, Real*);
   void (*prisms)(const ForceLayout&, const Real*, Real*);
@@ -1206,7 +1343,8 @@ struct Kernels {
 // the same kernel set from each instruction-set namespace; the AVX-512 set reuses the AVX2 copy,
 // drive and output passes (they are memory-bound, wider vectors gain nothing there)
 #define PHYSFACE_KERNEL_SET(ns, io)                                                                \
-  {ns::springs<false>, ns::springs<true>, ns::fans<false>, ns::fans<true>,                         \
+  {ns::springs<false>, ns::springs<true>, ns::fans<false>, ns::fans<true>, ns::run_kernel<false>,  \
+   ns::run_kernel<true>,                                                                           \
    {{nullptr, ns::cell_kernel<false, 1>, ns::cell_kernel<false, 2>, ns::cell_kernel<false, 3>},    \
     {nullptr, ns::cell_kernel<true, 1>, ns::cell_kernel<true, 2>, ns::cell_kernel<true, 3>}},      \
    ns::tet_kernel, ns::prism_kernel, io::copy_in, io::drives, io::copy_out, io::accel_out, io::rk2_first,      \
@@ -1235,6 +1373,7 @@ void fit(ForceBuffers& b, const FaceModel& m) {
   if (b.x4.size() < size) b.x4.assign(size, 0.0);
   if (b.f4.size() < size) b.f4.assign(size, 0.0);
   if (!m.force_layout.parts.empty() && b.f4_second.size() < size) b.f4_second.assign(size, 0.0);
+  size_run_buffers(b, m);
 }
 
 // the sink nodes after the n real ones (copy_out and accel_out clear only the real ones)
@@ -1244,10 +1383,12 @@ void clear_sinks(const FaceModel& m, Real* f4) {
 
 // one layout's terms into f4; parts: 1 springs, 2 volume terms, 3 both. Cells first, then the
 // springs outside cells (fans, then the plain list), then the elements outside cells.
-void run_layout(const Kernels& k, const ForceLayout& L, SpringLaw law, int parts, const Real* x4, Real* f4) {
+void run_layout(const Kernels& k, const ForceLayout& L, SpringLaw law, int parts, const Real* x4, Real* f4,
+                Real* run_soa) {
   const bool paper = law == SpringLaw::paper;
   if (L.cell_slots > 0) k.cells[paper][parts](L, x4, f4);
   if (parts & 1) {
+    if (!L.runs.empty()) (paper ? k.runs_paper : k.runs_continuous)(L, x4, f4, run_soa);
     if (L.fan_slots > 0) (paper ? k.fans_paper : k.fans_continuous)(L, x4, f4);
     if (L.spring_slots > 0) (paper ? k.springs_paper : k.springs_continuous)(L, x4, f4);
   }
@@ -1258,9 +1399,11 @@ void run_layout(const Kernels& k, const ForceLayout& L, SpringLaw law, int parts
 }
 
 // every layout of the model in order (the whole one, or the two halves and the cut)
-void run_all(const Kernels& k, const FaceModel& m, int parts, const Real* x4, Real* f4) {
-  if (m.force_layout.parts.empty()) return run_layout(k, m.force_layout, m.spring_law, parts, x4, f4);
-  for (const ForceLayout& L : m.force_layout.parts) run_layout(k, L, m.spring_law, parts, x4, f4);
+void run_all(const Kernels& k, const FaceModel& m, int parts, ForceBuffers& b) {
+  const ForceLayout& top = m.force_layout;
+  if (top.parts.empty()) return run_layout(k, top, m.spring_law, parts, b.x4.data(), b.f4.data(), b.run_soa[0].data());
+  for (std::size_t p = 0; p < top.parts.size(); ++p)
+    run_layout(k, top.parts[p], m.spring_law, parts, b.x4.data(), b.f4.data(), b.run_soa[p].data());
 }
 
 // positions into x4 and gravity into f4 for nodes [lo, hi) (f4 is zero between calls)
@@ -1289,7 +1432,7 @@ void layout_forces_f4(const FaceModel& m, const Kernels& k, const Real* drive_ta
       f4[4 * v + 3] = 0;
     }
   }  // else f4 is already zero
-  run_layout(k, m.force_layout, m.spring_law, 3, x4, f4);
+  run_layout(k, m.force_layout, m.spring_law, 3, x4, f4, b.run_soa[0].data());
   if (m.has_drives()) k.drives(m.drives, drive_target, x4, f4);
 }
 
@@ -1319,7 +1462,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
   Real* f4b = b.f4_second.data();
   Real* x4 = b.x4.data();
   const auto& parts = m.force_layout.parts;
-  auto half = [&](int h) { run_layout(k, parts[h], m.spring_law, 3, x4, h == 0 ? f4 : f4b); };
+  auto half = [&](int h) { run_layout(k, parts[h], m.spring_law, 3, x4, h == 0 ? f4 : f4b, b.run_soa[h].data()); };
   // the input pass of one half's nodes (run by the thread that then runs that half: its positions
   // stay in that core's cache)
   auto start_half = [&](int p, int h) {
@@ -1331,7 +1474,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
     if (hi > lo) out(p, f4 + 4 * lo, f4b + 4 * lo, lo, hi);
   };
   auto cut_and_drives = [&] {
-    run_layout(k, parts[2], m.spring_law, 3, x4, f4);
+    run_layout(k, parts[2], m.spring_law, 3, x4, f4, b.run_soa[2].data());
     if (m.has_drives()) k.drives(m.drives, drive_target, x4, f4);
   };
 #ifdef _OPENMP
@@ -1469,7 +1612,7 @@ void add_spring_forces_fast(const FaceModel& model, const Real* x, Real* f, Forc
   const Kernels& k = kernels();
   fit(b, model);
   k.copy_in(x, b.x4.data(), model.n_nodes);
-  run_all(k, model, 1, b.x4.data(), b.f4.data());
+  run_all(k, model, 1, b);
   k.copy_out(b.f4.data(), f, model.n_nodes, true);
   clear_sinks(model, b.f4.data());
 }
@@ -1479,7 +1622,7 @@ void add_volume_forces_fast(const FaceModel& model, const Real* x, Real* f, Forc
   const Kernels& k = kernels();
   fit(b, model);
   k.copy_in(x, b.x4.data(), model.n_nodes);
-  run_all(k, model, 2, b.x4.data(), b.f4.data());
+  run_all(k, model, 2, b);
   k.copy_out(b.f4.data(), f, model.n_nodes, true);
   clear_sinks(model, b.f4.data());
 }

@@ -74,10 +74,12 @@ PHYSFACE_KERNEL_INLINE P prism_grad(const V3& P1, const V3& P2, const V3& P3, co
 // quotient still gives a zero force, as in the reference.
 template <bool Paper>
 PHYSFACE_KERNEL_INLINE P spring_factor(const V3& r, P rest, P alpha, P beta, P knee) {
-  const P len2 = max(dot(r, r), P(1e-300)), inv_len = rsqrt(len2), len = len2 * inv_len;
-  const P e = len - rest, over = e - knee;
-  const P high = Paper ? beta * e : fmadd(beta, over, alpha * knee);
-  return select_pos(over, high, alpha * e) * inv_len;
+  const P len2 = max(dot(r, r), P(1e-300)), inv_len = rsqrt(len2);
+  const P e = fmsub(len2, inv_len, rest), over = e - knee;
+  // eq. 3 as alpha e plus the large-strain excess past the knee: (beta - alpha)(e - knee) on the
+  // continuous law, (beta - alpha) e on the paper's (fewer operations than two branches and a blend)
+  if constexpr (Paper) return (select_pos(over, beta, alpha) * e) * inv_len;
+  else return fmadd(beta - alpha, max(over, P(0.0)), alpha * e) * inv_len;
 }
 
 inline void tet_kernel(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
@@ -195,5 +197,78 @@ inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* _
     scatter_add(f4, f5, o5);
     scatter_add(f4, f6, o6);
     scatter_add(f4, -((sum + fd) + ((f4v + f5) + f6)), oa);
+  }
+}
+
+// Offset runs (see ForceLayout::runs): the positions of run_nodes into the window, every run's
+// springs from contiguous loads (one accumulator for the runs' first ends, one for their second
+// ends), then both added back into f4 and cleared. Besides the helpers above this needs
+//   P loadu(p), void storeu(p, P)      unaligned loads and stores of W doubles
+//   V3 soa_nodes(x4, v)                 nodes v .. v + W - 1 of an AoS4 buffer, transposed
+//   void add_nodes(f4, v, g)            g added to nodes v .. v + W - 1 of an AoS4 buffer
+//   P only_on(on, s, f)                 f where bit s % 8 of on[s / 8] is set, else 0
+template <bool Paper>
+inline void run_kernel(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4, Real* __restrict soa) {
+  const Index S = L.run_stride(), wlo = L.run_window_lo;
+  Real* const X[3] = {soa, soa + S, soa + 2 * S};
+  Real* const A[3] = {soa + 3 * S, soa + 4 * S, soa + 5 * S};
+  Real* const Bf[3] = {soa + 6 * S, soa + 7 * S, soa + 8 * S};
+  const Index n_ranges = static_cast<Index>(L.run_nodes.size());
+  for (Index q = 0; q < n_ranges; q += 2) {
+    Index v = L.run_nodes[q];
+    const Index hi = L.run_nodes[q + 1];
+    for (; v + W <= hi; v += W) {
+      const V3 p = soa_nodes(x4, v);
+      storeu(X[0] + (v - wlo), p.x), storeu(X[1] + (v - wlo), p.y), storeu(X[2] + (v - wlo), p.z);
+    }
+    for (; v < hi; ++v)
+      for (int c = 0; c < 3; ++c) X[c][v - wlo] = x4[4 * v + c];
+  }
+  for (const ForceLayout::OffsetRun& r : L.runs) {
+    const Real *xi = X[0] + r.lo, *yi = X[1] + r.lo, *zi = X[2] + r.lo;
+    const Real *xj = xi + r.d, *yj = yi + r.d, *zj = zi + r.d;
+    Real *ax = A[0] + r.lo, *ay = A[1] + r.lo, *az = A[2] + r.lo;
+    Real *bx = Bf[0] + r.lo + r.d, *by = Bf[1] + r.lo + r.d, *bz = Bf[2] + r.lo + r.d;
+    const Real* rest = L.run_rest.data() + r.first_slot;
+    const std::uint8_t* on = L.run_on.data() + r.first_slot / ForceLayout::kBlock;
+    const P alpha(L.class_alpha[r.cls]), beta(L.class_beta[r.cls]), ratio(L.class_knee_ratio[r.cls]);
+    // software-pipelined: the next pack's factor is computed before this pack's stores (the
+    // reciprocal square root's chain is long); the layout holds one inert pack past the last run
+    auto pack = [&](Index s, V3& d, P& f) PHYSFACE_KERNEL_INLINE_LAMBDA {
+      d = V3{loadu(xj + s) - loadu(xi + s), loadu(yj + s) - loadu(yi + s), loadu(zj + s) - loadu(zi + s)};
+      const P rl = load(rest + s);
+      f = only_on(on, s, spring_factor<Paper>(d, rl, alpha, beta, ratio * rl));
+    };
+    V3 d;
+    P f;
+    pack(0, d, f);
+    for (Index s = 0; s < r.slots; s += W) {
+      V3 dn;
+      P fn;
+      pack(s + W, dn, fn);
+      storeu(ax + s, fmadd(f, d.x, loadu(ax + s)));
+      storeu(ay + s, fmadd(f, d.y, loadu(ay + s)));
+      storeu(az + s, fmadd(f, d.z, loadu(az + s)));
+      storeu(bx + s, fnmadd(f, d.x, loadu(bx + s)));
+      storeu(by + s, fnmadd(f, d.y, loadu(by + s)));
+      storeu(bz + s, fnmadd(f, d.z, loadu(bz + s)));
+      d = dn, f = fn;
+    }
+  }
+  const P zero(0.0);
+  for (Index q = 0; q < n_ranges; q += 2) {
+    Index v = L.run_nodes[q];
+    const Index hi = L.run_nodes[q + 1];
+    for (; v + W <= hi; v += W) {
+      const Index w = v - wlo;
+      add_nodes(f4, v, V3{loadu(A[0] + w) + loadu(Bf[0] + w), loadu(A[1] + w) + loadu(Bf[1] + w),
+                          loadu(A[2] + w) + loadu(Bf[2] + w)});
+      for (int c = 0; c < 3; ++c) storeu(A[c] + w, zero), storeu(Bf[c] + w, zero);
+    }
+    for (; v < hi; ++v)
+      for (int c = 0; c < 3; ++c) {
+        f4[4 * v + c] += A[c][v - wlo] + Bf[c][v - wlo];
+        A[c][v - wlo] = Bf[c][v - wlo] = 0;
+      }
   }
 }

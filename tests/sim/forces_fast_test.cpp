@@ -95,6 +95,109 @@ TEST(FastForces, ManySpringClassesUseTheGatherPathAndStayExact) {
   }
 }
 
+// springs of `m` between a and b (either order)
+Index count_springs(const FaceModel& m, Index a, Index b) {
+  Index n = 0;
+  for (Index k = 0; k < m.n_springs; ++k)
+    n += (m.spring_i[k] == a && m.spring_j[k] == b) || (m.spring_i[k] == b && m.spring_j[k] == a);
+  return n;
+}
+
+TEST(OffsetRuns, TakeEveryBoxLatticeSpringAndMatchThePlainPass) {
+  // the box lattice's springs join nodes i and i + d along its rows: every one goes to a run, and
+  // the runs' forces equal the plain loop's on both laws and every instruction-set path
+  FaceModel m = test::spring_box(7, 5, 4);
+  const ForceLayout& L = m.force_layout;
+  ASSERT_TRUE(L.parts.empty());
+  EXPECT_EQ(L.run_springs, m.n_springs);
+  EXPECT_EQ(L.fan_slots + L.spring_slots, 0);
+  for (const ForceLayout::OffsetRun& r : L.runs) {
+    EXPECT_EQ(r.slots % ForceLayout::kBlock, 0);
+    EXPECT_EQ(r.lo % ForceLayout::kBlock, 0);  // first ends' packs aligned in the window
+    EXPECT_LE(r.lo + r.slots + r.d, L.run_window);
+  }
+  const Matrix3X x = perturbed(m, 0.2, 3);  // past the knee and compressed
+  for (SpringLaw law : {SpringLaw::continuous, SpringLaw::paper}) {
+    m.spring_law = law;
+    Matrix3X ref = Matrix3X::Zero(3, m.n_nodes);
+    add_spring_forces(m, x.data(), ref.data());
+    ASSERT_GT(ref.cwiseAbs().maxCoeff(), 0);
+    for_each_isa([&] {
+      ForceBuffers b = make_force_buffers(m);
+      for (int call = 0; call < 2; ++call) {  // the window's accumulators are left clear
+        Matrix3X f = Matrix3X::Constant(3, m.n_nodes, 1.0);
+        add_spring_forces_fast(m, x.data(), f.data(), b);
+        EXPECT_LT(rel_diff(f - Matrix3X::Constant(3, m.n_nodes, 1.0), ref), 1e-12);
+      }
+    });
+  }
+}
+
+TEST(OffsetRuns, GapsDuplicatesAndMixedClassesStayExact) {
+  // a lattice with every third x-row spring removed (inert gaps inside runs), one spring doubled
+  // (the second copy cannot share the run's slot), a stiffer class on some z springs (runs are cut
+  // by class) and a spring from a node to itself: runs take most springs, the rest goes to the
+  // generic lists, and the forces still match the plain pass
+  FaceModel m = test::spring_box(9, 4, 5);
+  FaceModel edited = m;
+  edited.spring_i.clear(), edited.spring_j.clear(), edited.spring_rest.clear();
+  edited.spring_alpha.clear(), edited.spring_beta.clear(), edited.spring_knee.clear(), edited.spring_layer.clear();
+  auto add = [&](Index k, Real stiffer) {
+    edited.spring_i.push_back(m.spring_i[k]), edited.spring_j.push_back(m.spring_j[k]);
+    edited.spring_rest.push_back(m.spring_rest[k]), edited.spring_layer.push_back(m.spring_layer[k]);
+    edited.spring_alpha.push_back(stiffer * m.spring_alpha[k]), edited.spring_beta.push_back(stiffer * m.spring_beta[k]);
+    edited.spring_knee.push_back(m.spring_knee[k]);
+  };
+  for (Index k = 0; k < m.n_springs; ++k) {
+    const Index d = std::abs(m.spring_j[k] - m.spring_i[k]);
+    if (d == 1 && m.spring_i[k] % 3 == 0) continue;
+    add(k, d == 9 * 4 && m.spring_i[k] < 9 * 4 * 2 ? 3.0 : 1.0);  // the first two z layers
+  }
+  // a copy of the edited model's first spring, and a spring from node 7 to itself
+  edited.spring_i.push_back(edited.spring_i[0]), edited.spring_j.push_back(edited.spring_j[0]);
+  edited.spring_rest.push_back(edited.spring_rest[0]), edited.spring_layer.push_back(edited.spring_layer[0]);
+  edited.spring_alpha.push_back(edited.spring_alpha[0]), edited.spring_beta.push_back(edited.spring_beta[0]);
+  edited.spring_knee.push_back(edited.spring_knee[0]);
+  edited.spring_i.push_back(7), edited.spring_j.push_back(7), edited.spring_rest.push_back(0.0);
+  edited.spring_alpha.push_back(1.0), edited.spring_beta.push_back(1.0), edited.spring_knee.push_back(0.0);
+  edited.spring_layer.push_back(SpringLayer::lattice);
+  edited.n_springs = static_cast<Index>(edited.spring_i.size());
+  ASSERT_EQ(count_springs(edited, edited.spring_i[0], edited.spring_j[0]), 2);
+  build_force_layout(edited);
+  const ForceLayout& L = edited.force_layout;
+  EXPECT_GT(L.run_springs, edited.n_springs / 2);
+  EXPECT_LT(L.run_springs, edited.n_springs);
+  EXPECT_GT(L.fan_slots + L.spring_slots, 0);
+  bool has_gap = false, two_classes = false;
+  for (const ForceLayout::OffsetRun& r : L.runs) {
+    for (Index s = 0; s < r.slots; ++s) has_gap |= !((L.run_on[(r.first_slot + s) / 8] >> ((r.first_slot + s) % 8)) & 1);
+    two_classes |= r.cls != L.runs.front().cls;
+  }
+  EXPECT_TRUE(has_gap);
+  EXPECT_TRUE(two_classes);
+  const Matrix3X x = perturbed(edited, 0.2, 9);
+  Matrix3X ref = Matrix3X::Zero(3, edited.n_nodes);
+  add_spring_forces(edited, x.data(), ref.data());
+  for_each_isa([&] {
+    Matrix3X f = Matrix3X::Zero(3, edited.n_nodes);
+    ForceBuffers b = make_force_buffers(edited);
+    add_spring_forces_fast(edited, x.data(), f.data(), b);
+    EXPECT_LT(rel_diff(f, ref), 1e-12);
+  });
+}
+
+TEST(OffsetRuns, TakeTheFaceColumnsBetweenLayers) {
+  // the default face numbers its layers in blocks, so each fascia node's spring to the bone node
+  // under it is one run (d = the number of surface vertices); the irregular rest stays in cells,
+  // fans and the plain list
+  const FaceModel& m = face().model;
+  const ForceLayout& L = m.force_layout;
+  EXPECT_EQ(L.run_springs, m.n_surface);
+  ASSERT_FALSE(L.runs.empty());
+  EXPECT_EQ(L.runs.front().d, m.n_surface);
+  EXPECT_GT(L.run_window_lo, 0);
+}
+
 TEST(FastForces, CellsWhoseSpringsDoNotShareTheirRolesClassGoToTheGenericLists) {
   // the cells keep one alpha, beta and knee ratio per spring role; a cell with a different spring
   // is left to the fans, plain list, tetrahedra and prisms, and the forces do not change

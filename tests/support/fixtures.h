@@ -41,7 +41,8 @@ inline FaceModel make_model(const std::vector<Vec3>& nodes, const std::vector<bo
 }
 
 /// A box lattice of springs only (hexahedra with cross-struts, bottom layer fixed; alpha 2,
-/// beta 20, strain knee 0.05, no volume terms): fans and plain spring lists, no cells.
+/// beta 20, strain knee 0.05, no volume terms): offset runs (and fans and plain lists where a
+/// test edits it), no cells.
 inline FaceModel spring_box(Index nx, Index ny, Index nz) {
   BoxLatticeSpec spec;
   spec.nx = nx, spec.ny = ny, spec.nz = nz;

@@ -109,6 +109,28 @@ struct ForceLayout {
   AlignedVector<std::uint32_t> cell_o;
   AlignedVector<Real> cell_param;
   std::array<Real, 9> cell_alpha{}, cell_beta{}, cell_knee_ratio{};
+  // offset runs: springs between nodes i and i + d for a range of consecutive i (the rows of a
+  // regular lattice, the columns of a layered one), found from the node ids alone. Evaluated in
+  // structure-of-arrays form from contiguous loads of a copy of the positions: no gathers,
+  // transposes or scatters per spring. Slot s of run r joins window nodes lo + s and lo + s + d
+  // (window node w is node run_window_lo + w); its rest length is run_rest[first_slot + s], and
+  // bit k of run_on[(first_slot + s) / 8] is 0 for an inert gap; a run's springs share one class
+  // (cls), so the parameters stay in registers. The kernels copy the positions
+  // of run_nodes (node ranges lo, hi, ... holding a run spring's end) into the window, sum the
+  // forces there (one accumulator per end, so no store waits on an overlapping one) and add
+  // them back for the same nodes; the window's other entries stay zero.
+  struct OffsetRun {
+    Index first_slot = 0, slots = 0, lo = 0, d = 0;
+    std::uint32_t cls = 0;
+  };
+  std::vector<OffsetRun> runs;
+  AlignedVector<Real> run_rest;
+  std::vector<std::uint8_t> run_on;
+  Index run_springs = 0, run_window_lo = 0, run_window = 0;
+  std::vector<Index> run_nodes;
+  /// Doubles of ForceBuffers::run_soa one layout needs (positions and two accumulators, 3 each).
+  Index run_buffer_size() const { return runs.empty() ? 0 : 9 * run_stride(); }
+  Index run_stride() const { return (run_window + 2 * kBlock + 7) / 8 * 8; }
   // fans: groups of four springs sharing their first node (the rest of the muscle layer's
   // fascia -> bone springs): fan_oi[g] for group g = slot / 4, fan_oj and parameters per slot;
   // the arrays hold kBlock more inert slots than fan_slots (read ahead by the pipelined loops)

@@ -19,6 +19,9 @@ struct ForceBuffers {
   AlignedVector<Real> x4;  // 4 * (n_nodes + n_sinks) positions copied from x
   AlignedVector<Real> f4;  // 4 * (n_nodes + n_sinks) force accumulator; all zero between calls
   AlignedVector<Real> f4_second;  // partitioned models: the second half's accumulator (same size; zero)
+  // per layout (the whole one, or each part) with offset runs: its positions window and its two
+  // force accumulators (ForceLayout::run_buffer_size; zero between calls but for positions)
+  std::vector<AlignedVector<Real>> run_soa;
   // OpenMP threads for models with a partitioned layout (ForceLayout::parts; smaller models always
   // run on one); step() sets it from SimOptions::threads. The result does not depend on it.
   int threads = 1;
