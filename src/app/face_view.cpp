@@ -26,7 +26,12 @@ void parse_size(const std::string& text, int* w, int* h) {
 }
 
 bool default_face_decor(const World& world, FaceDecor* out) {
-  if (world.model.n_surface != 468 || world.scene.kind != SceneKind::face || world.scene.refine != 0) return false;
+  // the MediaPipe mesh's 468 vertices, or a refinement of it (whose first 468 vertices are the input's)
+  const auto& parents = world.model.surface.midpoint_of;
+  const auto input_vertices = parents.empty() ? world.model.n_surface
+                                              : std::count_if(parents.begin(), parents.end(),
+                                                              [](const auto& p) { return p[0] < 0; });
+  if (input_vertices != 468 || world.scene.kind != SceneKind::face) return false;
   Status s;
   *out = make_face_decor(world.model.surface.vertices, mediapipe_face_feature_ids(), &s);
   if (!s.ok) return false;

@@ -28,11 +28,19 @@ Status load_world(const std::string& scene_name, const std::vector<std::string>&
     case SceneKind::face: {
       TriMesh mesh;
       if (Status s = read_mesh(sc.mesh_path, &mesh, w->warnings); !s) return s;
+      if (sc.refine == 0) {
+        if (Status s = build_face_model(sc.mesh_path, mesh, sc.lattice, w->model, w->warnings); !s) return s;
+        break;
+      }
+      // refined: the input's lattice first, then its columns carried to the subdivided surface (see
+      // subdivided_columns); the input's vertices keep their ids (landmarks and muscle files refer to them)
+      FaceModel coarse;
+      if (Status s = build_face_model(sc.mesh_path, mesh, sc.lattice, coarse, w->warnings); !s) return s;
       const Index n_input = mesh.n_vertices();
       for (Index r = 0; r < sc.refine; ++r) mesh = subdivide_midpoint(mesh);
-      // (the input's vertices keep their ids: landmarks and muscle files refer to them)
-      if (sc.refine > 0) mesh = reorder_for_locality(mesh, n_input);
-      if (Status s = build_face_model(sc.mesh_path, mesh, sc.lattice, w->model, w->warnings); !s) return s;
+      mesh = reorder_for_locality(mesh, n_input);
+      const LatticeColumns columns = subdivided_columns(coarse, mesh, sc.lattice);
+      if (Status s = build_face_model(sc.mesh_path, mesh, sc.lattice, w->model, w->warnings, &columns); !s) return s;
       break;
     }
   }

@@ -191,11 +191,14 @@ TriMesh subdivide_midpoint(const TriMesh& mesh) {
   std::map<std::pair<Index, Index>, Index> mid;
   std::vector<Vec3> verts;
   for (Index v = 0; v < mesh.n_vertices(); ++v) verts.push_back(mesh.vertices.col(v));
+  out.midpoint_of = mesh.midpoint_of;
+  out.midpoint_of.resize(static_cast<std::size_t>(mesh.n_vertices()), {-1, -1});
   auto midpoint = [&](Index a, Index b) {
     const auto key = std::minmax(a, b);
     auto it = mid.find({key.first, key.second});
     if (it != mid.end()) return it->second;
     verts.push_back(0.5 * (mesh.vertices.col(a) + mesh.vertices.col(b)));
+    out.midpoint_of.push_back({key.first, key.second});
     const Index id = static_cast<Index>(verts.size() - 1);
     mid[{key.first, key.second}] = id;
     return id;
@@ -262,6 +265,13 @@ TriMesh reorder_for_locality(const TriMesh& mesh, Index keep_first) {
     const Index v = keep_first + static_cast<Index>(k);
     new_id[key[k].second] = v;
     out.vertices.col(v) = mesh.vertices.col(key[k].second);
+  }
+  if (!mesh.midpoint_of.empty()) {
+    out.midpoint_of.assign(static_cast<std::size_t>(nv), {-1, -1});
+    for (Index v = 0; v < nv; ++v) {
+      const auto& [a, b] = mesh.midpoint_of[v];
+      if (a >= 0) out.midpoint_of[new_id[v]] = {new_id[a], new_id[b]};
+    }
   }
   std::vector<std::pair<std::uint64_t, Index>> tkey(static_cast<std::size_t>(nt));
   for (Index t = 0; t < nt; ++t) {

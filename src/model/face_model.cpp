@@ -96,8 +96,44 @@ bool LatticeSpec::is_valid(std::string* why) const {
          layer_valid(subcutaneous, "subcutaneous", why) && layer_valid(muscle, "muscle", why);
 }
 
+LatticeColumns subdivided_columns(const FaceModel& coarse, const TriMesh& fine, const LatticeSpec& spec) {
+  const Index nc = coarse.n_surface, nv = fine.n_vertices();
+  const Index fascia0 = nc + coarse.surface.n_triangles(), bone0 = fascia0 + nc;  // build_face_model's layout
+  LatticeColumns c;
+  c.fascia.resize(3, nv), c.bone.resize(3, nv);
+  c.depth_scale.assign(static_cast<std::size_t>(nv), 1.0);
+  std::vector<char> known(static_cast<std::size_t>(nv), 0);
+  for (Index v = 0; v < std::min(nc, nv); ++v) {
+    c.fascia.col(v) = coarse.node_rest.col(fascia0 + v);
+    c.bone.col(v) = coarse.node_rest.col(bone0 + v);
+    c.depth_scale[v] = spec.fascia_depth > 0 ? (coarse.node_rest.col(v) - c.fascia.col(v)).norm() / spec.fascia_depth : 1.0;
+    known[v] = 1;
+  }
+  const auto& parents = fine.midpoint_of;
+  for (bool grew = static_cast<Index>(parents.size()) == nv; grew;) {  // level by level
+    grew = false;
+    for (Index v = 0; v < nv; ++v) {
+      const auto& [a, b] = parents[v];
+      if (known[v] || a < 0 || !known[a] || !known[b]) continue;
+      c.fascia.col(v) = 0.5 * (c.fascia.col(a) + c.fascia.col(b));
+      c.bone.col(v) = 0.5 * (c.bone.col(a) + c.bone.col(b));
+      c.depth_scale[v] = 0.5 * (c.depth_scale[a] + c.depth_scale[b]);
+      known[v] = grew = 1;
+    }
+  }
+  Matrix3X normals;
+  for (Index v = 0; v < nv; ++v)
+    if (!known[v]) {  // not made by subdivision of `coarse`: the nominal column along the normal
+      if (normals.cols() == 0) normals = vertex_normals(fine, fine.vertices);
+      const Vec3 n = normals.col(v);
+      c.fascia.col(v) = fine.vertices.col(v) - spec.fascia_depth * n;
+      c.bone.col(v) = fine.vertices.col(v) - spec.bone_depth * n;
+    }
+  return c;
+}
+
 Status build_face_model(const std::string& source, const TriMesh& mesh, const LatticeSpec& spec, FaceModel& model,
-                        std::vector<std::string>& warnings) {
+                        std::vector<std::string>& warnings, const LatticeColumns* columns) {
   std::string why;
   if (!spec.is_valid(&why)) return Status::error(source + ": lattice: " + why);
   const Index nv = mesh.n_vertices(), nt = mesh.n_triangles();
@@ -112,7 +148,11 @@ Status build_face_model(const std::string& source, const TriMesh& mesh, const La
   // column directions: vertex normals smoothed over the mesh, so the columns under thin, strongly
   // curved parts (lips, nostrils) stay roughly parallel instead of crossing
   Matrix3X vert_n = vertex_normals(mesh, mesh.vertices);
-  {
+  if (columns && (columns->fascia.cols() != nv || columns->bone.cols() != nv ||
+                  static_cast<Index>(columns->depth_scale.size()) != nv))
+    return Status::error(source + ": lattice columns given for " + std::to_string(columns->fascia.cols()) +
+                         " vertices, the mesh has " + std::to_string(nv));
+  if (!columns) {
     const auto edges0 = mesh_edges(mesh);
     for (int it = 0; it < spec.normal_smoothing; ++it) {
       Matrix3X sum = vert_n;
@@ -160,17 +200,25 @@ Status build_face_model(const std::string& source, const TriMesh& mesh, const La
 
   // place the lower layers; where the surface is thin and strongly curved (lips, nostrils) the
   // nominal depths would fold elements inside out, so those vertices get a locally shallower column
+  // (with given columns: surface -> fascia and surface -> bone vectors, scaled the same way)
   std::vector<Real> depth_scale(nv, 1.0);
+  Matrix3X to_fascia = spec.fascia_depth * vert_n, to_bone = spec.bone_depth * vert_n;
+  std::vector<Real> base_scale(nv, 1.0);
+  if (columns) {
+    to_fascia = mesh.vertices - columns->fascia, to_bone = mesh.vertices - columns->bone;
+    base_scale = columns->depth_scale;
+  }
   auto place = [&] {
     for (Index v = 0; v < nv; ++v) {
-      const Vec3 p = mesh.vertices.col(v), n = vert_n.col(v);
-      m.node_rest.col(fascia0 + v) = p - depth_scale[v] * spec.fascia_depth * n;
-      m.node_rest.col(bone0 + v) = p - depth_scale[v] * spec.bone_depth * n;
+      const Vec3 p = mesh.vertices.col(v);
+      m.node_rest.col(fascia0 + v) = p - depth_scale[v] * to_fascia.col(v);
+      m.node_rest.col(bone0 + v) = p - depth_scale[v] * to_bone.col(v);
     }
     for (Index t = 0; t < nt; ++t) {
       const Index a = mesh.triangles(0, t), b = mesh.triangles(1, t), c = mesh.triangles(2, t);
       const Vec3 centroid = (mesh.vertices.col(a) + mesh.vertices.col(b) + mesh.vertices.col(c)) / 3.0;
-      const Real scale = std::min({depth_scale[a], depth_scale[b], depth_scale[c]});
+      const Real scale = std::min({depth_scale[a] * base_scale[a], depth_scale[b] * base_scale[b],
+                                   depth_scale[c] * base_scale[c]});
       m.node_rest.col(dermis0 + t) = centroid - scale * spec.dermis_depth * tri_n.col(t);
     }
   };

@@ -57,6 +57,21 @@ TEST(RenderCli, GoldenStillsMatchByPsnr) {
   }
 }
 
+TEST(RenderCli, ARefinedFaceLooksLikeTheInputFaceWithItsJawEyesAndTeeth) {
+  // the refined face opens its jaw like the input mesh and keeps the eyes and teeth (the decor
+  // sits on the input's vertices, which keep their ids): its still is close to the unrefined one,
+  // and much closer than the unrefined face with the mouth closed
+  const std::string d = dir("refined");
+  ASSERT_EQ(sh("render --jaw 14 --size 256x256 -o " + d + "/coarse.png").code, 0);
+  ASSERT_EQ(sh("render --size 256x256 -o " + d + "/closed.png").code, 0);
+  const Out r = sh("render --jaw 14 --set scene.refine=1 --size 256x256 -o " + d + "/fine.png");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const Image fine = load(d + "/fine.png");
+  const double same = physface::psnr(fine, load(d + "/coarse.png")), closed = physface::psnr(fine, load(d + "/closed.png"));
+  EXPECT_GE(same, 28.0);  // measured 31.3 dB
+  EXPECT_GE(same, closed + 6.0);  // measured 21.8 dB against the closed mouth
+}
+
 TEST(RenderCli, TheSameStillTwiceIsIdentical) {
   const std::string d = dir("twice");
   ASSERT_EQ(sh("render --expression anger --size 200x160 -o " + d + "/a.png").code, 0);

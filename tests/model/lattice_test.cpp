@@ -167,5 +167,56 @@ TEST(Subdivision, LocalityReorderIsARenumberingThatKeepsTheInputVerticesAndSplit
   EXPECT_LT(step[step.size() / 2], 0.1 * random[random.size() / 2]);
 }
 
+TEST(Subdivision, RecordsEachNewVertexsEdgeThroughTheLocalityReorder) {
+  World w;
+  ASSERT_TRUE(load_world("face", {}, &w).ok);
+  const Index n_input = w.model.surface.n_vertices();
+  const TriMesh fine = reorder_for_locality(subdivide_midpoint(subdivide_midpoint(w.model.surface)), n_input);
+  ASSERT_EQ(static_cast<Index>(fine.midpoint_of.size()), fine.n_vertices());
+  Index made = 0;
+  for (Index v = 0; v < fine.n_vertices(); ++v) {
+    const auto [a, b] = fine.midpoint_of[v];
+    if (v < n_input) {
+      EXPECT_EQ(a, -1) << v;
+      continue;
+    }
+    ASSERT_GE(a, 0) << v;
+    ASSERT_GE(b, 0) << v;
+    EXPECT_EQ(fine.vertices.col(v), 0.5 * (fine.vertices.col(a) + fine.vertices.col(b))) << v;
+    ++made;
+  }
+  EXPECT_EQ(made, fine.n_vertices() - n_input);
+}
+
+TEST(RefinedFace, ItsLatticeIsASubdivisionOfTheInputsLattice) {
+  // the refined face's fascia and bone nodes: the input lattice's under the input's vertices, the
+  // midpoint of the two parents' under each new vertex; no column thinner than the input's
+  World coarse, fine;
+  ASSERT_TRUE(load_world("face", {}, &coarse).ok);
+  ASSERT_TRUE(load_world("face", {"scene.refine=1"}, &fine).ok);
+  const FaceModel &c = coarse.model, &f = fine.model;
+  auto fascia = [](const FaceModel& m, Index v) { return m.node_rest.col(m.n_surface + m.surface.n_triangles() + v); };
+  auto bone = [](const FaceModel& m, Index v) { return m.node_rest.col(2 * m.n_surface + m.surface.n_triangles() + v); };
+  for (Index v = 0; v < c.n_surface; ++v) {
+    EXPECT_LT((fascia(f, v) - fascia(c, v)).norm(), 1e-12) << v;
+    EXPECT_LT((bone(f, v) - bone(c, v)).norm(), 1e-12) << v;
+  }
+  for (Index v = c.n_surface; v < f.n_surface; ++v) {
+    const auto [a, b] = f.surface.midpoint_of[v];
+    EXPECT_LT((fascia(f, v) - 0.5 * (fascia(f, a) + fascia(f, b))).norm(), 1e-12) << v;
+    EXPECT_LT((bone(f, v) - 0.5 * (bone(f, a) + bone(f, b))).norm(), 1e-12) << v;
+  }
+  EXPECT_EQ(fine.warnings, coarse.warnings);  // the input's thinned columns only, none added
+  // every prism keeps a fair share of the mean volume (the fine normals had left slivers of 0.2%)
+  auto smallest = [](const FaceModel& m) {
+    Real mean = 0, low = 1e300;
+    int n = 0;
+    for (const VolumeElement& e : m.volumes)
+      if (e.n_nodes == 6) mean += std::abs(e.rest_volume), low = std::min(low, std::abs(e.rest_volume)), ++n;
+    return low / (mean / n);
+  };
+  EXPECT_GT(smallest(f), 0.5 * smallest(c));
+}
+
 }  // namespace
 }  // namespace physface

@@ -132,6 +132,31 @@ TEST(Jaw, RotationOpensTheLipsAndLowersTheChin) {
   EXPECT_GT(gap, 0.5);
 }
 
+TEST(Jaw, OpensTheRefinedFaceAsTheInputMeshAndKeepsEveryElementRightSideOut) {
+  // a refined face's jaw region is the input's region and the vertices made on its edges, and its
+  // rotation is the input's, interpolated: the chin drops as on the input mesh and no element
+  // inverts up to 25 degrees (refine 1; see docs/scenes.md for finer levels)
+  World fine;
+  ASSERT_TRUE(load_world("face", {"scene.refine=1"}, &fine).ok);
+  const auto& on = fine.model.surface_on_jaw;
+  const auto& coarse_on = face().model.surface_on_jaw;
+  EXPECT_GT(std::count(on.begin(), on.end(), 1), 3 * std::count(coarse_on.begin(), coarse_on.end(), 1));
+  for (Index v = 0; v < face().model.n_surface; ++v) EXPECT_EQ(on[v], coarse_on[v]) << v;
+  ControlRequest r;
+  r.jaw_deg = 14;
+  const auto coarse_d = settle_with(r);
+  SettleResult res;
+  ASSERT_TRUE(settle(fine, r, &res).ok);
+  const Vec3 fine_chin = res.state.x.col(kChin) - fine.model.node_rest.col(kChin);
+  EXPECT_LT(coarse_d[kChin].y(), -1.0);
+  EXPECT_NEAR(fine_chin.y(), coarse_d[kChin].y(), 0.1 * std::abs(coarse_d[kChin].y()));
+  EXPECT_EQ(first_inverted_element(fine.model, res.state), -1);
+  r.jaw_deg = 25;
+  ASSERT_TRUE(settle(fine, r, &res).ok);
+  EXPECT_TRUE(res.summary.usable()) << res.summary.message;
+  EXPECT_EQ(first_inverted_element(fine.model, res.state), -1);
+}
+
 TEST(Expressions, EachProducesItsPrototypesMotions) {
   const auto happy = settle_with(expression("happiness"));
   EXPECT_GT(happy[kCornerR].y(), 0.1);

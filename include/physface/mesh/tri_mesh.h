@@ -1,6 +1,7 @@
 #pragma once
 // A triangulated surface: vertex positions (3 x n) and triangles (3 x m, counter-clockwise seen
 // from outside). Vertex order is the file's order and is kept on every output.
+#include <array>
 #include <string>
 #include <vector>
 
@@ -12,6 +13,10 @@ namespace physface {
 struct TriMesh {
   Matrix3X vertices;   // (3 x n_vertices)
   Matrix3Xi triangles; // (3 x n_triangles), 0-based vertex ids
+  // a subdivided mesh's provenance: per vertex the two vertices whose midpoint it was made as
+  // ({-1, -1} for the input's own vertices); empty for a mesh that was never subdivided. Vertex
+  // sets given on the input (the jaw region) extend through it to the refined surface.
+  std::vector<std::array<Index, 2>> midpoint_of;
 
   Index n_vertices() const { return static_cast<Index>(vertices.cols()); }
   Index n_triangles() const { return static_cast<Index>(triangles.cols()); }
@@ -48,7 +53,8 @@ struct EdgeStats {
 };
 EdgeStats edge_stats(const TriMesh& mesh);
 
-/// Midpoint subdivision (each triangle into four); keeps the original vertices first, in order.
+/// Midpoint subdivision (each triangle into four); keeps the original vertices first, in order,
+/// and records each new vertex's edge in midpoint_of.
 TriMesh subdivide_midpoint(const TriMesh& mesh);
 
 /// The same surface renumbered for memory locality: the vertices from keep_first on (the earlier

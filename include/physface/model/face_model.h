@@ -250,10 +250,27 @@ struct LatticeSpec {
   bool is_valid(std::string* why) const;
 };
 
+/// Where a lattice's lower layers go under each surface vertex: its fascia and bone nodes
+/// (3 x n_vertices each) and the depth scale the dermis nodes of its triangles use (1 = nominal).
+struct LatticeColumns {
+  Matrix3X fascia, bone;
+  std::vector<Real> depth_scale;
+};
+
+/// The columns of `coarse` (a lattice built on the mesh that `fine` was subdivided from, whose
+/// vertices keep their ids in `fine`) carried to every vertex of `fine` through fine.midpoint_of:
+/// a new vertex's fascia and bone nodes at the midpoint of its two parents'. The fine lattice is
+/// then a subdivision of the coarse one, with no thinner columns than it: smoothing the normals
+/// on the fine mesh instead smooths over a smaller area, and on the default face that left
+/// columns at the mouth corners at 2% depth and prisms that inverted as the jaw opened.
+LatticeColumns subdivided_columns(const FaceModel& coarse, const TriMesh& fine, const LatticeSpec& spec);
+
 /// Builds the trilayer lattice under `mesh` (§5.1, Fig. 3). Epidermis nodes keep the mesh's vertex
-/// ids. Fails (with a message naming `source`) if a depth folds an element inside out.
+/// ids. Fails (with a message naming `source`) if a depth folds an element inside out. `columns`
+/// (optional) places the fascia and bone layers instead of the smoothed normals and nominal depths.
 Status build_face_model(const std::string& source, const TriMesh& mesh, const LatticeSpec& spec,
-                        FaceModel& model, std::vector<std::string>& warnings);
+                        FaceModel& model, std::vector<std::string>& warnings,
+                        const LatticeColumns* columns = nullptr);
 
 /// Parameters of the hexahedral test lattice of Fig. 2.
 struct BoxLatticeSpec {
