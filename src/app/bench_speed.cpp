@@ -222,6 +222,14 @@ std::string run_peers(const SpeedOptions& opt) {
     std::unique_ptr<OneCpu> pin = std::make_unique<OneCpu>();
     const PhysfaceRun one = run_physface(m, w.scene.sim, x0, 1, min_seconds, check);
     rows.push_back({"physface rk2, 1 thread", one.steps_per_s});
+    {
+      // the same without offset runs: the generic kernels an irregular mesh's springs use (the
+      // box lattice's rows are runs of i -> i + d; this row shows what that structure is worth)
+      FaceModel generic = m;
+      build_force_layout(generic, false);
+      const PhysfaceRun g = run_physface(generic, w.scene.sim, x0, 1, min_seconds, check);
+      rows.push_back({"physface rk2, 1 thread, offset runs off (generic kernels)", g.steps_per_s});
+    }
     // the plain reference computes the same physics: check it, then time it
     double ref_dev = 0;
     {

@@ -18,7 +18,8 @@
 // * Offset runs: springs joining nodes i and i + d for a range of consecutive i (every spring of
 //   the box lattice, the face's fascia -> bone columns) are evaluated from a structure-of-arrays
 //   copy of their nodes with contiguous loads: no gathers, transposes or scatters per spring, a
-//   run's parameters in registers. On the 6,454-spring box lattice one RK2 step went 22.2 -> 17.7
+//   run's parameters in registers (only where there are at least 3 springs per node copied in
+//   and out). On the 6,454-spring box lattice one RK2 step went 22.2 -> 17.7
 //   us (1.25x), on the 99,992-spring one 400 -> 307 us (1.30x; there the node and rest-length
 //   streams exceed the L2); measured in alternating runs pinned to one CPU.
 // * Fans: the remaining springs (the muscle layer, fascia -> bone, ~6.6 per fascia node) are
@@ -256,7 +257,7 @@ namespace {
 // others stay for the fans and the plain list). A second spring on the same (i, d) stays too.
 void build_offset_runs(const FaceModel& m, const std::vector<std::uint32_t>& spring_class,
                        std::vector<char>& spring_used, ForceLayout& L) {
-  constexpr Index kMaxGap = 8, kMinSprings = 16, B = ForceLayout::kBlock;
+  constexpr Index kMaxGap = 8, kMinSprings = 16, kMinSpringsPerNode = 3, B = ForceLayout::kBlock;
   constexpr double kMinFill = 0.6;
   std::map<std::pair<Index, std::uint32_t>, std::vector<std::pair<Index, Index>>> by_offset;  // (d, class) -> (i, spring)
   for (Index k = 0; k < m.n_springs; ++k) {
@@ -294,6 +295,20 @@ void build_offset_runs(const FaceModel& m, const std::vector<std::uint32_t>& spr
     lo = std::min(lo, p.springs.front().first);
     hi = std::max(hi, p.springs.back().first + p.d + 1);
   }
+  // worth it only with several springs per node copied in and out of the window: the box
+  // lattice has 7.5; the face's fascia -> bone columns (1 per 2 nodes) measured 3-9% slower per
+  // step in runs than in the fans, so they stay there
+  {
+    std::vector<char> ends(static_cast<std::size_t>(hi - lo), 0);
+    Index n_springs = 0, n_ends = 0;
+    for (const Piece& p : pieces)
+      for (const auto& ik : p.springs) {
+        n_ends += !ends[ik.first - lo] + !ends[ik.first - lo + p.d];
+        ends[ik.first - lo] = ends[ik.first - lo + p.d] = 1;
+        ++n_springs;
+      }
+    if (n_springs < kMinSpringsPerNode * n_ends) return;
+  }
   L.run_window_lo = lo;
   std::vector<char> touched(static_cast<std::size_t>(hi - lo), 0);
   Index slots_total = 0;
@@ -329,7 +344,7 @@ void build_offset_runs(const FaceModel& m, const std::vector<std::uint32_t>& spr
 // The layout of the springs and elements not yet marked used (the others belong to another part),
 // padding slots pointing at sink node `sink_node`.
 ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std::vector<char> volume_used,
-                         Index sink_node) {
+                         Index sink_node, bool offset_runs) {
   ForceLayout L;
   L.n_nodes = m.n_nodes;
   L.n_springs = m.n_springs;
@@ -422,7 +437,7 @@ ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std:
   for (std::size_t c = 0; c < classes.size(); ++c)
     L.class_alpha[c] = classes[c][0], L.class_beta[c] = classes[c][1], L.class_knee_ratio[c] = classes[c][2];
 
-  build_offset_runs(m, spring_class, spring_used, L);
+  if (offset_runs) build_offset_runs(m, spring_class, spring_used, L);
 
   // fans of four springs around a shared node, taken greedily from the best-connected nodes; the
   // remainder (fewer than four per node) stays in the plain list
@@ -546,10 +561,11 @@ ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std:
 
 }  // namespace
 
-void build_force_layout(FaceModel& m) {
+void build_force_layout(FaceModel& m, bool offset_runs) {
   const auto n_springs = static_cast<std::size_t>(m.n_springs);
   if (m.n_springs < ForceLayout::kParallelMinSprings) {
-    m.force_layout = build_layout(m, std::vector<char>(n_springs, 0), std::vector<char>(m.volumes.size(), 0), m.n_nodes);
+    m.force_layout =
+        build_layout(m, std::vector<char>(n_springs, 0), std::vector<char>(m.volumes.size(), 0), m.n_nodes, offset_runs);
     return;
   }
   // two halves at the median of the rest lattice along one axis (ties by node id), and the terms
@@ -606,7 +622,8 @@ void build_force_layout(FaceModel& m) {
     std::vector<char> spring_used(n_springs), volume_used(m.volumes.size());
     for (std::size_t k = 0; k < n_springs; ++k) spring_used[k] = spring_part[k] != p;
     for (std::size_t e = 0; e < m.volumes.size(); ++e) volume_used[e] = volume_part[e] != p;
-    top.parts.push_back(build_layout(m, std::move(spring_used), std::move(volume_used), p == 2 ? m.n_nodes : m.n_nodes + 1 + p));
+    top.parts.push_back(build_layout(m, std::move(spring_used), std::move(volume_used),
+                                     p == 2 ? m.n_nodes : m.n_nodes + 1 + p, offset_runs));
   }
   m.force_layout = std::move(top);
 }

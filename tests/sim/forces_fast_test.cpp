@@ -186,16 +186,18 @@ TEST(OffsetRuns, GapsDuplicatesAndMixedClassesStayExact) {
   });
 }
 
-TEST(OffsetRuns, TakeTheFaceColumnsBetweenLayers) {
-  // the default face numbers its layers in blocks, so each fascia node's spring to the bone node
-  // under it is one run (d = the number of surface vertices); the irregular rest stays in cells,
-  // fans and the plain list
+TEST(OffsetRuns, NeedSeveralSpringsPerNodeSoTheFaceKeepsItsColumnsInTheFans) {
+  // the default face numbers its layers in blocks, so its fascia -> bone columns would form a run
+  // (d = the number of surface vertices), but with one spring per two nodes copied in and out the
+  // run costs more than it saves: the face has none, the box lattice (7.5 per node) all
   const FaceModel& m = face().model;
-  const ForceLayout& L = m.force_layout;
-  EXPECT_EQ(L.run_springs, m.n_surface);
-  ASSERT_FALSE(L.runs.empty());
-  EXPECT_EQ(L.runs.front().d, m.n_surface);
-  EXPECT_GT(L.run_window_lo, 0);
+  EXPECT_TRUE(m.force_layout.runs.empty());
+  EXPECT_EQ(m.force_layout.run_springs, 0);
+  Index kept = 0;  // the candidates: one column per surface vertex, i -> i + n_surface
+  for (Index k = 0; k < m.n_springs; ++k)
+    kept += m.spring_j[k] - m.spring_i[k] == m.n_surface && m.spring_layer[k] == SpringLayer::muscle;
+  ASSERT_EQ(kept, m.n_surface);
+  EXPECT_EQ(test::spring_box(5, 4, 4).force_layout.run_springs, test::spring_box(5, 4, 4).n_springs);
 }
 
 TEST(FastForces, CellsWhoseSpringsDoNotShareTheirRolesClassGoToTheGenericLists) {

@@ -222,7 +222,8 @@ struct FaceModel {
 
 /// Builds model.force_layout from the springs and volume elements (defined in src/sim/forces.cpp).
 /// Called once when a model is finished; call it again after editing a model by hand.
-void build_force_layout(FaceModel& model);
+/// `offset_runs` false leaves every spring to the generic kernels (for measuring what the runs gain).
+void build_force_layout(FaceModel& model, bool offset_runs = true);
 
 /// Per-layer spring parameters (T&W90 eq. 1-3).
 struct LayerParams {
