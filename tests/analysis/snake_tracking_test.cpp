@@ -1,12 +1,11 @@
-// Tracking speed: 10 closed contours of ~100 nodes on a 256 x 256 sequence of slowly moving dark
-// discs; per frame the potential is computed and the contours evolved to convergence (T&W90 §6.4).
-// Prints frames per second (target >= 30) and checks that tracking stays on the edges.
+// Tracking: 10 closed contours of ~100 nodes on a 256 x 256 sequence of slowly moving dark discs;
+// per frame the potential is computed and the contours evolved to convergence (T&W90 §6.4). Checks
+// that every frame converges, that the whole sequence factorises once, and that the contours stay
+// on the edges. (Its speed is measured by `physface bench --suite analysis`, not here.)
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <cstdio>
 #include <vector>
 
 #include <opencv2/core.hpp>
@@ -53,7 +52,7 @@ Real worst_radial_error(const SnakeSet& set, const Frame& f) {
   return worst;
 }
 
-TEST(SnakeSpeed, TenContoursOfHundredNodesOn256Image) {
+TEST(SnakeTracking, TenMovingContoursOfHundredNodesStayOnTheirEdges) {
   constexpr int kFrames = 40;
   std::vector<Frame> frames;
   for (int t = 0; t < kFrames; ++t) frames.push_back(make_frame(t));
@@ -72,12 +71,9 @@ TEST(SnakeSpeed, TenContoursOfHundredNodesOn256Image) {
   const SnakeOptions so;
   Potential potential;  // reused frame to frame: its buffers are not reallocated
   int total_iterations = 0, max_iterations = 0, unconverged = 0;
-  Real worst = 0, potential_seconds = 0;
-  const auto start = std::chrono::steady_clock::now();
+  Real worst = 0;
   for (const Frame& f : frames) {
-    const auto t0 = std::chrono::steady_clock::now();
     ASSERT_TRUE(compute_potential(f.image, po, &potential).ok);
-    potential_seconds += std::chrono::duration<Real>(std::chrono::steady_clock::now() - t0).count();
     const SnakeSummary s = evolve_snake(potential, so, &set);
     ASSERT_TRUE(s.status.ok) << s.status.message;
     total_iterations += s.iterations;
@@ -85,14 +81,8 @@ TEST(SnakeSpeed, TenContoursOfHundredNodesOn256Image) {
     unconverged += s.converged ? 0 : 1;
     if (&f != &frames[0]) worst = std::max(worst, worst_radial_error(set, f));
   }
-  const Real seconds = std::chrono::duration<Real>(std::chrono::steady_clock::now() - start).count();
-  const Real fps = kFrames / seconds;
-  std::printf("[ speed   ] %d contours, %d nodes, 256x256: %.1f frames/s (%.2f ms/frame: potential %.2f ms, "
-              "%.1f steps of %.1f us), max %d steps, worst radial error %.3f px, factorisations %d\n",
-              static_cast<int>(set.contours.size()), set.n_nodes(), fps, 1e3 * seconds / kFrames,
-              1e3 * potential_seconds / kFrames, static_cast<Real>(total_iterations) / kFrames,
-              1e6 * (seconds - potential_seconds) / total_iterations, max_iterations, worst, set.n_factorizations);
-  RecordProperty("frames_per_second", std::to_string(fps));
+  RecordProperty("snake_steps_per_frame", std::to_string(static_cast<Real>(total_iterations) / kFrames));
+  RecordProperty("max_snake_steps", std::to_string(max_iterations));
 
   EXPECT_EQ(unconverged, 0);
   EXPECT_EQ(set.n_factorizations, 1);
