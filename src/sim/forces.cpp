@@ -251,9 +251,10 @@ std::vector<Cell> find_cells(const FaceModel& m, std::vector<char>& spring_used,
 
 namespace {
 
-// Offset runs (see ForceLayout::runs): the unused springs grouped by d = j - i (i < j), each
-// group's i sorted and cut where two consecutive i lie more than kMaxGap apart; a piece becomes a
-// run if it holds at least kMinSprings springs and fills at least kMinFill of its slots (the
+// Offset runs (see ForceLayout::runs): the unused springs grouped by d = j - i (i < j) and class,
+// each group's i sorted and cut where two consecutive i lie more than kMaxGap apart; a piece
+// becomes a run if it holds at least kMinSprings springs and fills at least kMinFill of its slots,
+// and the runs are kept only if they hold kMinSpringsPerNode springs per node they touch (the
 // others stay for the fans and the plain list). A second spring on the same (i, d) stays too.
 void build_offset_runs(const FaceModel& m, const std::vector<std::uint32_t>& spring_class,
                        std::vector<char>& spring_used, ForceLayout& L) {
@@ -298,19 +299,18 @@ void build_offset_runs(const FaceModel& m, const std::vector<std::uint32_t>& spr
   // worth it only with several springs per node copied in and out of the window: the box
   // lattice has 7.5; the face's fascia -> bone columns (1 per 2 nodes) measured 3-9% slower per
   // step in runs than in the fans, so they stay there
+  std::vector<char> touched(static_cast<std::size_t>(hi - lo), 0);  // window nodes with a run spring's end
   {
-    std::vector<char> ends(static_cast<std::size_t>(hi - lo), 0);
-    Index n_springs = 0, n_ends = 0;
+    Index n_springs = 0, n_touched = 0;
     for (const Piece& p : pieces)
       for (const auto& ik : p.springs) {
-        n_ends += !ends[ik.first - lo] + !ends[ik.first - lo + p.d];
-        ends[ik.first - lo] = ends[ik.first - lo + p.d] = 1;
+        n_touched += !touched[ik.first - lo] + !touched[ik.first - lo + p.d];
+        touched[ik.first - lo] = touched[ik.first - lo + p.d] = 1;
         ++n_springs;
       }
-    if (n_springs < kMinSpringsPerNode * n_ends) return;
+    if (n_springs < kMinSpringsPerNode * n_touched) return;
   }
   L.run_window_lo = lo;
-  std::vector<char> touched(static_cast<std::size_t>(hi - lo), 0);
   Index slots_total = 0;
   for (const Piece& p : pieces) {
     // the first slot rounded down to a whole pack of the window: the loads and stores of the
@@ -329,7 +329,6 @@ void build_offset_runs(const FaceModel& m, const std::vector<std::uint32_t>& spr
       const Index s = r.first_slot + (i - lo - r.lo);
       L.run_rest[s] = m.spring_rest[k];
       L.run_on[s / B] |= static_cast<std::uint8_t>(1u << (s % B));
-      touched[i - lo] = touched[i - lo + r.d] = 1;
       spring_used[k] = 1;
       ++L.run_springs;
     }
