@@ -157,6 +157,27 @@ TEST(Jaw, OpensTheRefinedFaceAsTheInputMeshAndKeepsEveryElementRightSideOut) {
   EXPECT_EQ(first_inverted_element(fine.model, res.state), -1);
 }
 
+TEST(Expressions, MoveTheRefinedFacesLandmarksAsOnTheInputMesh) {
+  // the drives pull toward eq. 6's targets, so a refined face (4x the vertices) makes the same
+  // expression: the landmarks within 0.15 cm of the unrefined face's (measured: at most 0.11 cm,
+  // on motions of 0.14-2.3 cm; with the refined jaw that did not open, surprise's lower lip moved
+  // over 1 cm less)
+  World fine;
+  ASSERT_TRUE(load_world("face", {"scene.refine=1"}, &fine).ok);
+  for (const char* name : {"happiness", "surprise"}) {
+    SCOPED_TRACE(name);
+    const auto coarse = settle_with(expression(name));
+    SettleResult res;
+    ASSERT_TRUE(settle(fine, expression(name), &res).ok);
+    ASSERT_TRUE(res.summary.usable()) << res.summary.message;
+    for (Index v : {kCornerR, kCornerL, kInnerBrowR, kUpperLip, kLowerLipInner, kChin}) {
+      const Vec3 d = res.state.x.col(v) - fine.model.node_rest.col(v);
+      EXPECT_LT((d - coarse[v]).norm(), 0.15) << v;
+    }
+    EXPECT_EQ(first_inverted_element(fine.model, res.state), -1);
+  }
+}
+
 TEST(Expressions, EachProducesItsPrototypesMotions) {
   const auto happy = settle_with(expression("happiness"));
   EXPECT_GT(happy[kCornerR].y(), 0.1);
