@@ -217,6 +217,24 @@ TriMesh subdivide_midpoint(const TriMesh& mesh) {
   return out;
 }
 
+std::vector<Index> subdivision_order(const TriMesh& mesh) {
+  const auto& parents = mesh.midpoint_of;
+  const auto n = static_cast<Index>(parents.size());
+  std::vector<char> placed(static_cast<std::size_t>(n), 0);
+  for (Index v = 0; v < n; ++v) placed[v] = parents[v][0] < 0;
+  std::vector<Index> order;
+  for (bool grew = true; grew;) {  // level by level (the renumbering may put a child before a parent)
+    grew = false;
+    for (Index v = 0; v < n; ++v) {
+      const auto& [a, b] = parents[v];
+      if (placed[v] || !placed[a] || !placed[b]) continue;
+      order.push_back(v);
+      placed[v] = 1, grew = true;
+    }
+  }
+  return order;
+}
+
 namespace {
 
 // 63-bit Morton (Z-order) code of p within [lo, lo + extent]: 21 bits per axis, interleaved

@@ -109,18 +109,15 @@ LatticeColumns subdivided_columns(const FaceModel& coarse, const TriMesh& fine, 
     c.depth_scale[v] = spec.fascia_depth > 0 ? (coarse.node_rest.col(v) - c.fascia.col(v)).norm() / spec.fascia_depth : 1.0;
     known[v] = 1;
   }
-  const auto& parents = fine.midpoint_of;
-  for (bool grew = static_cast<Index>(parents.size()) == nv; grew;) {  // level by level
-    grew = false;
-    for (Index v = 0; v < nv; ++v) {
-      const auto& [a, b] = parents[v];
-      if (known[v] || a < 0 || !known[a] || !known[b]) continue;
+  if (static_cast<Index>(fine.midpoint_of.size()) == nv)
+    for (Index v : subdivision_order(fine)) {
+      const auto& [a, b] = fine.midpoint_of[v];
+      if (!known[a] || !known[b]) continue;
       c.fascia.col(v) = 0.5 * (c.fascia.col(a) + c.fascia.col(b));
       c.bone.col(v) = 0.5 * (c.bone.col(a) + c.bone.col(b));
       c.depth_scale[v] = 0.5 * (c.depth_scale[a] + c.depth_scale[b]);
-      known[v] = grew = 1;
+      known[v] = 1;
     }
-  }
   Matrix3X normals;
   for (Index v = 0; v < nv; ++v)
     if (!known[v]) {  // not made by subdivision of `coarse`: the nominal column along the normal

@@ -111,19 +111,13 @@ Status attach_muscles(const MuscleSetSpec& spec, FaceModel& model, MuscleRig& ri
       model.surface_on_jaw[v] = 1;
     }
     // on a refined surface the region also holds the vertices made on its edges (both ends in
-    // it), level by level: the same area as on the input mesh
+    // it): the same area as on the input mesh
     const auto& parents = model.surface.midpoint_of;
     const bool refined = static_cast<Index>(parents.size()) == model.n_surface;
     auto is_input = [&](Index v) { return !refined || parents[v][0] < 0; };
-    if (refined)
-      for (bool grew = true; grew;) {
-        grew = false;
-        for (Index v = 0; v < model.n_surface; ++v) {
-          const auto& [a, b] = parents[v];
-          if (!model.surface_on_jaw[v] && a >= 0 && model.surface_on_jaw[a] && model.surface_on_jaw[b])
-            model.surface_on_jaw[v] = 1, grew = true;
-        }
-      }
+    const std::vector<Index> made = refined ? subdivision_order(model.surface) : std::vector<Index>{};
+    for (Index v : made)
+      if (model.surface_on_jaw[parents[v][0]] && model.surface_on_jaw[parents[v][1]]) model.surface_on_jaw[v] = 1;
     // the mandible is rigid, but the soft tissue that joins it to the skull (mouth corners, cheeks)
     // is not: on the input's vertices the rotation tapers smoothly to zero within `blend` of the
     // region's edge
@@ -131,28 +125,16 @@ Status attach_muscles(const MuscleSetSpec& spec, FaceModel& model, MuscleRig& ri
     for (Index v = 0; v < model.n_surface; ++v)
       if (is_input(v) && !model.surface_on_jaw[v]) outside.push_back(v);
     jaw_surface_weight.assign(model.n_surface, 0.0);
-    std::vector<char> known(static_cast<std::size_t>(model.n_surface), 0);
     for (Index v = 0; v < model.n_surface; ++v) {
-      if (!is_input(v)) continue;
-      known[v] = 1;
-      if (!model.surface_on_jaw[v]) continue;
+      if (!is_input(v) || !model.surface_on_jaw[v]) continue;
       Real d = 1e300;
       for (Index u : outside) d = std::min(d, (model.surface.vertices.col(v) - model.surface.vertices.col(u)).norm());
       const Real s = spec.jaw.blend > 0 ? std::clamp<Real>(d / spec.jaw.blend, 0, 1) : 1.0;
       jaw_surface_weight[v] = s * s * (3 - 2 * s);  // smoothstep
     }
     // a refined vertex takes the mean of the two it was made between: the input's rotation field,
-    // interpolated (so the tissue at the mouth corners deforms as on the input mesh; a taper
-    // recomputed on the fine vertices concentrated the strain there and inverted corner prisms)
-    for (bool grew = refined; grew;) {
-      grew = false;
-      for (Index v = 0; v < model.n_surface; ++v) {
-        const auto& [a, b] = parents[v];
-        if (known[v] || !known[a] || !known[b]) continue;
-        jaw_surface_weight[v] = 0.5 * (jaw_surface_weight[a] + jaw_surface_weight[b]);
-        known[v] = 1, grew = true;
-      }
-    }
+    // interpolated, so the refined jaw moves its tissue as the input's does
+    for (Index v : made) jaw_surface_weight[v] = 0.5 * (jaw_surface_weight[parents[v][0]] + jaw_surface_weight[parents[v][1]]);
     for (Index v = 0; v < model.n_surface; ++v)
       if ((model.surface_on_jaw[v] || jaw_surface_weight[v] > 0) && model.vertex_bone[v] >= 0) {
         model.jaw_nodes.push_back(model.vertex_bone[v]);

@@ -16,12 +16,12 @@
 //   volume elements and 6,434 of the 9,546 springs (5,112 from d, 1,322 edges); fusing the prism
 //   in measured faster than a separate prism pass (24.9 vs 28.1 us per evaluation).
 // * Offset runs: springs joining nodes i and i + d for a range of consecutive i (every spring of
-//   the box lattice, the face's fascia -> bone columns) are evaluated from a structure-of-arrays
-//   copy of their nodes with contiguous loads: no gathers, transposes or scatters per spring, a
-//   run's parameters in registers (only where there are at least 3 springs per node copied in
-//   and out). On the 6,454-spring box lattice one RK2 step went 22.2 -> 17.7
-//   us (1.25x), on the 99,992-spring one 400 -> 307 us (1.30x; there the node and rest-length
-//   streams exceed the L2); measured in alternating runs pinned to one CPU.
+//   the box lattice; none on the face, whose only candidates measured slower) are evaluated from a
+//   structure-of-arrays copy of their nodes with contiguous loads: no gathers, transposes or
+//   scatters per spring, a run's parameters in registers (only where there are at least 3 springs
+//   per node copied in and out). On the 6,454-spring box lattice one RK2 step went 22.2 -> 17.7
+//   us (1.25x), on the 99,992-spring one 400 -> 307 us (1.30x); measured in alternating runs
+//   pinned to one CPU.
 // * Fans: the remaining springs (the muscle layer, fascia -> bone, ~6.6 per fascia node) are
 //   grouped four at a time around a shared node, whose position is loaded once and whose four
 //   forces are summed before one update (2,676 springs on the face; ~3% faster per evaluation).
@@ -701,9 +701,6 @@ inline P loadu(const Real* p) { return *p; }
 inline P only_on(const std::uint8_t* on, Index s, P f) { return (on[s / 8] >> (s % 8)) & 1 ? f : 0.0; }
 inline void storeu(Real* p, P a) { *p = a; }
 PHYSFACE_KERNEL_INLINE V3 soa_nodes(const Real* x4, Index v) { return {x4[4 * v], x4[4 * v + 1], x4[4 * v + 2]}; }
-PHYSFACE_KERNEL_INLINE void add_nodes(Real* f4, Index v, const V3& g) {
-  f4[4 * v] += g.x, f4[4 * v + 1] += g.y, f4[4 * v + 2] += g.z;
-}
 
 #include "sim/forces_kernels_internal.h"
 
@@ -889,11 +886,6 @@ inline void storeu(Real* p, P a) { _mm256_storeu_pd(p, a.v); }
 PHYSFACE_KERNEL_INLINE V3 soa_nodes(const Real* x4, Index v) {
   const Real* p = x4 + 4 * v;
   return to_soa(_mm256_load_pd(p), _mm256_load_pd(p + 4), _mm256_load_pd(p + 8), _mm256_load_pd(p + 12));
-}
-PHYSFACE_KERNEL_INLINE void add_nodes(Real* f4, Index v, const V3& g) {
-  const auto o0 = static_cast<std::uint32_t>(4 * v);
-  const std::uint32_t o[4] = {o0, o0 + 4, o0 + 8, o0 + 12};
-  scatter_add(f4, g, o);
 }
 
 #include "sim/forces_kernels_internal.h"
@@ -1246,11 +1238,6 @@ PHYSFACE_KERNEL_INLINE V3 soa_nodes(const Real* x4, Index v) {
   const Real* p = x4 + 4 * v;
   return to_soa(_mm512_loadu_pd(p), _mm512_loadu_pd(p + 8), _mm512_loadu_pd(p + 16), _mm512_loadu_pd(p + 24));
 }
-PHYSFACE_KERNEL_INLINE void add_nodes(Real* f4, Index v, const V3& g) {
-  const auto o0 = static_cast<std::uint32_t>(4 * v);
-  const std::uint32_t o[8] = {o0, o0 + 4, o0 + 8, o0 + 12, o0 + 16, o0 + 20, o0 + 24, o0 + 28};
-  scatter_add(f4, g, o);
-}
 
 #include "sim/forces_kernels_internal.h"
 
@@ -1398,7 +1385,7 @@ void clear_sinks(const FaceModel& m, Real* f4) {
 }
 
 // one layout's terms into f4; parts: 1 springs, 2 volume terms, 3 both. Cells first, then the
-// springs outside cells (fans, then the plain list), then the elements outside cells.
+// springs outside cells (offset runs, fans, then the plain list), then the elements outside cells.
 void run_layout(const Kernels& k, const ForceLayout& L, SpringLaw law, int parts, const Real* x4, Real* f4,
                 Real* run_soa) {
   const bool paper = law == SpringLaw::paper;

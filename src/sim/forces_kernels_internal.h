@@ -205,8 +205,14 @@ inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* _
 // ends), then both added back into f4 and cleared. Besides the helpers above this needs
 //   P loadu(p), void storeu(p, P)      unaligned loads and stores of W doubles
 //   V3 soa_nodes(x4, v)                 nodes v .. v + W - 1 of an AoS4 buffer, transposed
-//   void add_nodes(f4, v, g)            g added to nodes v .. v + W - 1 of an AoS4 buffer
 //   P only_on(on, s, f)                 f where bit s % 8 of on[s / 8] is set, else 0
+// g added to nodes v .. v + W - 1 of an AoS4 buffer
+PHYSFACE_KERNEL_INLINE void add_nodes(Real* f4, Index v, const V3& g) {
+  std::uint32_t o[W];
+  for (int k = 0; k < W; ++k) o[k] = static_cast<std::uint32_t>(4 * (v + k));
+  scatter_add(f4, g, o);
+}
+
 template <bool Paper>
 inline void run_kernel(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4, Real* __restrict soa) {
   const Index S = L.run_stride(), wlo = L.run_window_lo;

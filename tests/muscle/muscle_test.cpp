@@ -160,8 +160,7 @@ TEST(Jaw, OpensTheRefinedFaceAsTheInputMeshAndKeepsEveryElementRightSideOut) {
 TEST(Expressions, MoveTheRefinedFacesLandmarksAsOnTheInputMesh) {
   // the drives pull toward eq. 6's targets, so a refined face (4x the vertices) makes the same
   // expression: the landmarks within 0.15 cm of the unrefined face's (measured: at most 0.11 cm,
-  // on motions of 0.14-2.3 cm; with the refined jaw that did not open, surprise's lower lip moved
-  // over 1 cm less)
+  // on motions of 0.14-2.3 cm)
   World fine;
   ASSERT_TRUE(load_world("face", {"scene.refine=1"}, &fine).ok);
   for (const char* name : {"happiness", "surprise"}) {

@@ -65,6 +65,19 @@ Matrix3X reference_static(const FaceModel& m, const Matrix3X& x, const Matrix3X&
   return f;
 }
 
+// the fast spring forces of `m` at x against the plain pass, on every instruction-set path
+void expect_fast_springs_match_plain(const FaceModel& m, const Matrix3X& x) {
+  Matrix3X ref = Matrix3X::Zero(3, m.n_nodes);
+  add_spring_forces(m, x.data(), ref.data());
+  ASSERT_GT(ref.cwiseAbs().maxCoeff(), 0);
+  for_each_isa([&] {
+    Matrix3X f = Matrix3X::Zero(3, m.n_nodes);
+    ForceBuffers b = make_force_buffers(m);
+    add_spring_forces_fast(m, x.data(), f.data(), b);
+    EXPECT_LT(rel_diff(f, ref), 1e-12);
+  });
+}
+
 TEST(FastForces, ManySpringClassesUseTheGatherPathAndStayExact) {
   // the fans and plain list look their parameters up in a class table: the face and the box lattice
   // have a handful of classes (register permutes); a model with a different stiffness on every
@@ -84,14 +97,7 @@ TEST(FastForces, ManySpringClassesUseTheGatherPathAndStayExact) {
   const Matrix3X x = perturbed(m, 0.2, 11);
   for (SpringLaw law : {SpringLaw::continuous, SpringLaw::paper}) {
     m.spring_law = law;
-    Matrix3X ref = Matrix3X::Zero(3, m.n_nodes);
-    add_spring_forces(m, x.data(), ref.data());
-    for_each_isa([&] {
-      Matrix3X f = Matrix3X::Zero(3, m.n_nodes);
-      ForceBuffers b = make_force_buffers(m);
-      add_spring_forces_fast(m, x.data(), f.data(), b);
-      EXPECT_LT(rel_diff(f, ref), 1e-12);
-    });
+    expect_fast_springs_match_plain(m, x);
   }
 }
 
@@ -175,15 +181,7 @@ TEST(OffsetRuns, GapsDuplicatesAndMixedClassesStayExact) {
   }
   EXPECT_TRUE(has_gap);
   EXPECT_TRUE(two_classes);
-  const Matrix3X x = perturbed(edited, 0.2, 9);
-  Matrix3X ref = Matrix3X::Zero(3, edited.n_nodes);
-  add_spring_forces(edited, x.data(), ref.data());
-  for_each_isa([&] {
-    Matrix3X f = Matrix3X::Zero(3, edited.n_nodes);
-    ForceBuffers b = make_force_buffers(edited);
-    add_spring_forces_fast(edited, x.data(), f.data(), b);
-    EXPECT_LT(rel_diff(f, ref), 1e-12);
-  });
+  expect_fast_springs_match_plain(edited, perturbed(edited, 0.2, 9));
 }
 
 TEST(OffsetRuns, NeedSeveralSpringsPerNodeSoTheFaceKeepsItsColumnsInTheFans) {

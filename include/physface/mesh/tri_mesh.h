@@ -57,6 +57,10 @@ EdgeStats edge_stats(const TriMesh& mesh);
 /// and records each new vertex's edge in midpoint_of.
 TriMesh subdivide_midpoint(const TriMesh& mesh);
 
+/// The vertices made by subdivision (midpoint_of[v][0] >= 0), each after its two parents: one pass
+/// in this order carries per-vertex data from the input's vertices to every refined one.
+std::vector<Index> subdivision_order(const TriMesh& mesh);
+
 /// The same surface renumbered for memory locality: the vertices from keep_first on (the earlier
 /// ones keep their ids, which landmarks and muscle files refer to) and all triangles, those with
 /// x below the median first, each side along a Morton curve. The parallel force evaluation cuts

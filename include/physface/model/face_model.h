@@ -110,7 +110,7 @@ struct ForceLayout {
   AlignedVector<Real> cell_param;
   std::array<Real, 9> cell_alpha{}, cell_beta{}, cell_knee_ratio{};
   // offset runs: springs between nodes i and i + d for a range of consecutive i (the rows of a
-  // regular lattice, the columns of a layered one), found from the node ids alone. Evaluated in
+  // regular lattice), found from the node ids alone. Evaluated in
   // structure-of-arrays form from contiguous loads of a copy of the positions: no gathers,
   // transposes or scatters per spring. Slot s of run r joins window nodes lo + s and lo + s + d
   // (window node w is node run_window_lo + w); its rest length is run_rest[first_slot + s], and
