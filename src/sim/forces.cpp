@@ -1502,9 +1502,15 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
         for (std::size_t r = 0; r < runs.size(); r += 2) finish(pass, runs[r], runs[r + 1]);
       }
     };
-    // claims and runs tasks of phase `ph` until none is left
-    auto work = [&](std::uint64_t ph) {
+    // claims and runs tasks of phase `ph` until none is left. Thread 0 comes with task 0 claimed
+    // at publication, so each half's data stays in one core's cache from phase to phase (left to
+    // a race for the claim, the halves changed cores in about one phase in six)
+    auto work = [&](std::uint64_t ph, bool with_task_0) {
       const int kind = static_cast<int>((ph - 1) % 2), pass = static_cast<int>((ph - 1) / 2);
+      if (with_task_0) {
+        run_task(kind, pass, 0);
+        done.fetch_add(1, std::memory_order_release);
+      }
       std::uint64_t w = word.load(std::memory_order_acquire);
       while ((w >> 8) == ph && (w & 0xff) < 2) {
         if (word.compare_exchange_weak(w, w + 1, std::memory_order_acq_rel)) {
@@ -1520,9 +1526,9 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
         std::uint64_t ph = 0;
         auto publish = [&] {
           done.store(0, std::memory_order_relaxed);
-          word.store(++ph << 8, std::memory_order_release);
+          word.store(++ph << 8 | 1, std::memory_order_release);
           word.notify_one();
-          work(ph);
+          work(ph, true);
           for (int spins = 0; done.load(std::memory_order_acquire) < 2; ++spins)
             if (spins > 64) std::this_thread::yield();
         };
@@ -1546,7 +1552,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
           }
           if (w == kExit) break;
           seen = w >> 8;
-          work(seen);
+          work(seen, false);
         }
       }
     }
