@@ -614,6 +614,16 @@ void build_force_layout(FaceModel& m, bool offset_runs) {
   // nodes as on one thread (a node's bits must not depend on the thread count)
   for (Index v = 0; v < m.n_nodes; v += 4)
     add_run(top.half_blocks[static_cast<int>(half[v])], v, std::min(v + 4, m.n_nodes));
+  std::vector<char> cut_block(static_cast<std::size_t>((m.n_nodes + 3) / 4), 0);
+  for (Index k = 0; k < m.n_springs; ++k)
+    if (spring_part[k] == 2) cut_block[m.spring_i[k] / 4] = cut_block[m.spring_j[k] / 4] = 1;
+  for (std::size_t e = 0; e < m.volumes.size(); ++e)
+    if (volume_part[e] == 2)
+      for (int a = 0; a < m.volumes[e].n_nodes; ++a) cut_block[m.volumes[e].node[a] / 4] = 1;
+  for (int h = 0; h < 2; ++h)
+    for (std::size_t r = 0; r < top.half_blocks[h].size(); r += 2)
+      for (Index v = top.half_blocks[h][r]; v < top.half_blocks[h][r + 1]; v += 4)
+        add_run(cut_block[v / 4] ? top.half_late[h] : top.half_early[h], v, std::min(v + 4, m.n_nodes));
   top.n_nodes = m.n_nodes;
   top.n_springs = m.n_springs;
   top.n_volumes = static_cast<Index>(m.volumes.size());
@@ -638,6 +648,14 @@ void size_run_buffers(ForceBuffers& b, const FaceModel& m) {
     if (b.run_soa[p].size() < size) b.run_soa[p].assign(size, 0.0);
   }
 }
+// room for split_for_drives, so that no step allocates
+void size_drive_spans(ForceBuffers& b, const FaceModel& m) {
+  const ForceLayout& top = m.force_layout;
+  if (top.parts.empty() || !m.has_drives()) return;
+  const std::size_t d = m.drives.size();
+  b.drive_blocks.reserve(d);
+  for (int h = 0; h < 2; ++h) b.early[h].reserve(top.half_early[h].size() + 2 * d), b.late[h].reserve(top.half_late[h].size() + 2 * d);
+}
 }  // namespace
 
 ForceBuffers make_force_buffers(const FaceModel& model) {
@@ -647,6 +665,7 @@ ForceBuffers make_force_buffers(const FaceModel& model) {
   b.f4.assign(size, 0.0);
   if (!model.force_layout.parts.empty()) b.f4_second.assign(size, 0.0);
   size_run_buffers(b, model);
+  size_drive_spans(b, model);
   return b;
 }
 
@@ -1377,6 +1396,7 @@ void fit(ForceBuffers& b, const FaceModel& m) {
   if (b.f4.size() < size) b.f4.assign(size, 0.0);
   if (!m.force_layout.parts.empty() && b.f4_second.size() < size) b.f4_second.assign(size, 0.0);
   size_run_buffers(b, m);
+  size_drive_spans(b, m);
 }
 
 // the sink nodes after the n real ones (copy_out and accel_out clear only the real ones)
@@ -1446,6 +1466,32 @@ void static_forces_f4(const FaceModel& m, const Kernels& k, const Real* x, const
   layout_forces_f4(m, k, drive_target, b);
 }
 
+// ForceBuffers::early / late for the model's drives: the layout's spans with every block that
+// holds a driven node moved from early to late. Allocation-free once the buffers have grown.
+void split_for_drives(const FaceModel& m, ForceBuffers& b) {
+  const ForceLayout& top = m.force_layout;
+  b.drive_blocks.clear();
+  for (const DriveNode& d : m.drives) b.drive_blocks.push_back(d.node / 4 * 4);
+  std::sort(b.drive_blocks.begin(), b.drive_blocks.end());
+  b.drive_blocks.erase(std::unique(b.drive_blocks.begin(), b.drive_blocks.end()), b.drive_blocks.end());
+  for (int h = 0; h < 2; ++h) {
+    b.early[h].clear();
+    b.late[h] = top.half_late[h];
+    const std::vector<Index>& runs = top.half_early[h];
+    for (std::size_t r = 0; r < runs.size(); r += 2) {
+      Index lo = runs[r];
+      const Index hi = runs[r + 1];
+      for (auto it = std::lower_bound(b.drive_blocks.begin(), b.drive_blocks.end(), lo);
+           it != b.drive_blocks.end() && *it < hi; ++it) {
+        if (*it > lo) b.early[h].insert(b.early[h].end(), {lo, *it});
+        lo = std::min(*it + 4, hi);
+        b.late[h].insert(b.late[h].end(), {*it, lo});
+      }
+      if (hi > lo) b.early[h].insert(b.early[h].end(), {lo, hi});
+    }
+  }
+}
+
 // The partitioned model (ForceLayout::parts): `n_passes` force evaluations in one parallel region.
 // Pass p copies xs[p] into x4 first (a null xs[p]: x4 already holds the positions, written by the
 // previous pass's output), then out(p, f4, f4b, lo, hi) consumes the force f4 + f4b of nodes
@@ -1483,23 +1529,37 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
 #ifdef _OPENMP
   if (b.threads > 1) {
     // Two threads, but neither ever waits for work the other has not started: each phase holds two
-    // tasks (the halves, then the two halves of the node range for the output pass) that either
-    // thread claims; thread 0 also does the serial parts (the input pass, the cut and the drives).
-    // On a machine whose other core is busy the helper is often descheduled, and OpenMP barriers
-    // (which wait for every thread, spinning by default) then measured 20-60x slower than one
-    // thread; with claiming, thread 0 simply does the unclaimed task itself. The helper sleeps
-    // (futex) between phases. Who runs a task does not change what it computes.
+    // tasks that either thread claims: the halves (each with its input pass), then the output
+    // pass: task 0 the cut and the drives, then half 0's blocks; task 1 half 1's blocks, first
+    // those no cut term or drive touches (while the cut runs), then, once the cut is done, the
+    // others. On a machine whose other core is busy the helper is often descheduled, and OpenMP
+    // barriers (which wait for every thread, spinning by default) then measured 20-60x slower
+    // than one thread; with claiming, thread 0 simply does the unclaimed task itself. The helper
+    // sleeps (futex) between phases. Who runs a task does not change what it computes.
     constexpr std::uint64_t kExit = ~std::uint64_t(0);
     std::atomic<std::uint64_t> word{0};  // (phase << 8) | next task index to claim
     std::atomic<int> done{0};            // tasks finished in the current phase
+    std::atomic<int> cut_done{0};        // passes whose cut and drives are in f4
+    const bool drives = m.has_drives();
+    if (drives) split_for_drives(m, b);
+    const std::vector<Index>& early1 = drives ? b.early[1] : m.force_layout.half_early[1];
+    const std::vector<Index>& late1 = drives ? b.late[1] : m.force_layout.half_late[1];
+    auto finish_runs = [&](int pass, const std::vector<Index>& runs) {
+      for (std::size_t r = 0; r < runs.size(); r += 2) finish(pass, runs[r], runs[r + 1]);
+    };
     // phase ph = 1, 2, ...: kind (ph - 1) % 2 (0 the halves, 1 the output pass) of pass (ph - 1) / 2
     auto run_task = [&](int kind, int pass, int task) {
       if (kind == 0) {
         start_half(pass, task);
         half(task);
+      } else if (task == 0) {
+        cut_and_drives();
+        cut_done.store(pass + 1, std::memory_order_release);
+        finish_runs(pass, m.force_layout.half_blocks[0]);
       } else {
-        const std::vector<Index>& runs = m.force_layout.half_blocks[task];
-        for (std::size_t r = 0; r < runs.size(); r += 2) finish(pass, runs[r], runs[r + 1]);
+        finish_runs(pass, early1);
+        while (cut_done.load(std::memory_order_acquire) <= pass) _mm_pause();  // task 0 is running
+        finish_runs(pass, late1);
       }
     };
     // claims and runs tasks of phase `ph` until none is left. Thread 0 comes with task 0 claimed
@@ -1534,8 +1594,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
         };
         for (int p = 0; p < n_passes; ++p) {
           publish();  // the halves (each with its input pass)
-          cut_and_drives();
-          publish();  // the output pass (and `after`)
+          publish();  // the cut and the drives, and the output pass
         }
         word.store(kExit, std::memory_order_release);
         word.notify_one();
