@@ -124,6 +124,57 @@ TEST(Threads, TheCutKeepsEachHalfContiguousInMemory) {
   EXPECT_EQ(std::count(cover.begin(), cover.end(), 1), face.n_nodes);
 }
 
+TEST(Threads, OnlyBlocksWithoutCutTermsAreOutputBeforeTheCut) {
+  // the helper outputs the "early" blocks of its half while thread 0 adds the terms across the
+  // cut: early and late split each half's blocks, and every node of a cut term is late
+  const FaceModel& face = refined_face().model;
+  const ForceLayout& L = face.force_layout;
+  std::vector<int> late(static_cast<std::size_t>(face.n_nodes), 0), cover(late.size(), 0);
+  for (int h = 0; h < 2; ++h) {
+    for (const auto* runs : {&L.half_early[h], &L.half_late[h]})
+      for (std::size_t r = 0; r < runs->size(); r += 2) {
+        EXPECT_EQ((*runs)[r] % 4, 0);
+        for (Index v = (*runs)[r]; v < (*runs)[r + 1]; ++v) ++cover[v], late[v] = runs == &L.half_late[h];
+      }
+  }
+  EXPECT_EQ(std::count(cover.begin(), cover.end(), 1), face.n_nodes);
+  // the cut's terms, from the model: a spring or element with nodes in both halves
+  std::vector<int> half(late.size(), -1);
+  for (int h = 0; h < 2; ++h)
+    for (std::size_t r = 0; r < L.half_nodes[h].size(); r += 2)
+      for (Index v = L.half_nodes[h][r]; v < L.half_nodes[h][r + 1]; ++v) half[v] = h;
+  Index cut_terms = 0;
+  for (Index k = 0; k < face.n_springs; ++k)
+    if (half[face.spring_i[k]] != half[face.spring_j[k]]) {
+      ++cut_terms;
+      EXPECT_TRUE(late[face.spring_i[k]] && late[face.spring_j[k]]) << k;
+    }
+  EXPECT_GT(cut_terms, 0);
+  const auto n_late = std::count(late.begin(), late.end(), 1);
+  EXPECT_LT(n_late, face.n_nodes / 5);  // most of the output overlaps the cut
+  // drives are attached after the layout: a two-thread evaluation moves their blocks to late
+  ASSERT_TRUE(face.has_drives());
+  const SimState s = start(face, &refined_face().rig);
+  ForceBuffers b = make_force_buffers(face);
+  b.threads = 2;
+  Matrix3X f(3, face.n_nodes);
+  static_forces(face, s.x.data(), s.drive_target.data(), f.data(), b);
+  std::vector<int> early_now(late.size(), 0), late_now(late.size(), 0);
+  for (int h = 0; h < 2; ++h) {
+    for (std::size_t r = 0; r < b.early[h].size(); r += 2)
+      for (Index v = b.early[h][r]; v < b.early[h][r + 1]; ++v) ++early_now[v];
+    for (std::size_t r = 0; r < b.late[h].size(); r += 2)
+      for (Index v = b.late[h][r]; v < b.late[h][r + 1]; ++v) ++late_now[v];
+  }
+  for (Index v = 0; v < face.n_nodes; ++v) {
+    ASSERT_EQ(early_now[v] + late_now[v], 1) << v;
+    if (late[v]) {
+      EXPECT_EQ(late_now[v], 1) << v;
+    }
+  }
+  for (const DriveNode& d : face.drives) EXPECT_EQ(late_now[d.node], 1) << d.node;
+}
+
 TEST(Threads, FusedPartitionedRk2TracksAnRk2OnThePlainLoops) {
   // the partitioned step fuses the midpoint update into the force passes (the midpoint positions
   // go straight into the force input buffer); it must still be the paper's RK2 midpoint
