@@ -48,9 +48,10 @@
 //   reference to ~1e-15 relative; paths may differ from each other in the last bits.
 // * Threads (models with >= ForceLayout::kParallelMinSprings springs): the layout is built as two
 //   halves cut at the median x plus the terms across the cut. The halves run concurrently (each
-//   writes only its own nodes and its own sink), then one thread adds the cut and the drives; node
-//   loops split into ranges. No per-thread accumulators, no reduction, no atomics, and every node
-//   sums its terms in the same order on 1 or 2 threads: bit-identical results.
+//   with the drives on its nodes, writing only its own nodes and its own sink), then thread 0 adds
+//   the cut while the other outputs the blocks of its half the cut does not touch; node loops split
+//   into ranges. No per-thread accumulators, no reduction, no atomics, and every node sums its
+//   terms in the same order on 1 or 2 threads: bit-identical results.
 //
 // Measured on the default face (2,256 nodes, 9,546 springs, 852 tets + 852 prisms, 201 drives),
 // one core of the shared 2-core Zen 5 VM (~2 GHz, AVX-512 path), old and new interleaved in one
@@ -610,6 +611,7 @@ void build_force_layout(FaceModel& m, bool offset_runs) {
     else runs.insert(runs.end(), {lo, hi});
   };
   for (Index v = 0; v < m.n_nodes; ++v) add_run(top.half_nodes[static_cast<int>(half[v])], v, v + 1);
+  top.node_half.assign(half.begin(), half.end());
   // blocks of 4 nodes, owned by the half of their first node: the SIMD output pass then groups the
   // nodes as on one thread (a node's bits must not depend on the thread count)
   for (Index v = 0; v < m.n_nodes; v += 4)
@@ -648,13 +650,10 @@ void size_run_buffers(ForceBuffers& b, const FaceModel& m) {
     if (b.run_soa[p].size() < size) b.run_soa[p].assign(size, 0.0);
   }
 }
-// room for split_for_drives, so that no step allocates
-void size_drive_spans(ForceBuffers& b, const FaceModel& m) {
-  const ForceLayout& top = m.force_layout;
-  if (top.parts.empty() || !m.has_drives()) return;
-  const std::size_t d = m.drives.size();
-  b.drive_blocks.reserve(d);
-  for (int h = 0; h < 2; ++h) b.early[h].reserve(top.half_early[h].size() + 2 * d), b.late[h].reserve(top.half_late[h].size() + 2 * d);
+// room for the drive lists of each half (ForceBuffers::half_drives), so that no step allocates
+void size_half_drives(ForceBuffers& b, const FaceModel& m) {
+  if (m.force_layout.parts.empty()) return;
+  for (auto& list : b.half_drives) list.reserve(m.drives.size());
 }
 }  // namespace
 
@@ -665,7 +664,7 @@ ForceBuffers make_force_buffers(const FaceModel& model) {
   b.f4.assign(size, 0.0);
   if (!model.force_layout.parts.empty()) b.f4_second.assign(size, 0.0);
   size_run_buffers(b, model);
-  size_drive_spans(b, model);
+  size_half_drives(b, model);
   return b;
 }
 
@@ -766,10 +765,10 @@ void copy_in(const Real* __restrict x, Real* __restrict x4, Index n) {
 
 // muscle drives f = k (target - x) into f4 (targets xyz-interleaved, one per drive)
 void drives(const std::vector<DriveNode>& dn, const Real* __restrict target, const Real* __restrict x4,
-            Real* __restrict f4) {
-  const auto nd = static_cast<Index>(dn.size());
-  for (Index d = 0; d < nd; ++d) {
-    const Index i = 4 * dn[d].node;
+            Real* __restrict f4, const std::uint32_t* only, Index n_only) {
+  const Index nd = only ? n_only : static_cast<Index>(dn.size());
+  for (Index k = 0; k < nd; ++k) {
+    const Index d = only ? static_cast<Index>(only[k]) : k, i = 4 * dn[d].node;
     for (int c = 0; c < 3; ++c) f4[i + c] += dn[d].stiffness * (target[3 * d + c] - x4[i + c]);
   }
 }
@@ -1018,10 +1017,11 @@ PHYSFACE_KERNEL_INLINE void aos4_to_xyz(__m256d v0, __m256d v1, __m256d v2, __m2
 }
 
 void drives(const std::vector<DriveNode>& dn, const Real* __restrict target, const Real* __restrict x4,
-            Real* __restrict f4) {
+            Real* __restrict f4, const std::uint32_t* only, Index n_only) {
   const __m256i xyz = _mm256_set_epi64x(0, -1, -1, -1);  // masked loads: the last target has no 4th double
-  const auto nd = static_cast<Index>(dn.size());
-  for (Index d = 0; d < nd; ++d) {
+  const Index nd = only ? n_only : static_cast<Index>(dn.size());
+  for (Index k = 0; k < nd; ++k) {
+    const Index d = only ? static_cast<Index>(only[k]) : k;
     Real* p = f4 + 4 * dn[d].node;
     const __m256d t = _mm256_maskload_pd(target + 3 * d, xyz);
     const __m256d pull = _mm256_sub_pd(t, _mm256_load_pd(x4 + 4 * dn[d].node));  // lane 3: 0 - 0
@@ -1355,7 +1355,9 @@ struct Kernels {
   void (*tets)(const ForceLayout&, const Real*, Real*);
   void (*prisms)(const ForceLayout&, const Real*, Real*);
   void (*copy_in)(const Real*, Real*, Index);
-  void (*drives)(const std::vector<DriveNode>&, const Real*, const Real*, Real*);
+  // the drives listed in only[0, n_only) (all with a null list)
+  void (*drives)(const std::vector<DriveNode>&, const Real*, const Real*, Real*, const std::uint32_t* only,
+                 Index n_only);
   void (*copy_out)(Real*, Real*, Index, bool);
   void (*accel_out)(const Real*, const Real*, Real*, const Real*, Real*, Real*, Index);
   void (*rk2_first)(const Real*, const Real*, Real*, Real*, const Real*, const Real*, Real*, Real*, Real, Index);
@@ -1396,7 +1398,7 @@ void fit(ForceBuffers& b, const FaceModel& m) {
   if (b.f4.size() < size) b.f4.assign(size, 0.0);
   if (!m.force_layout.parts.empty() && b.f4_second.size() < size) b.f4_second.assign(size, 0.0);
   size_run_buffers(b, m);
-  size_drive_spans(b, m);
+  size_half_drives(b, m);
 }
 
 // the sink nodes after the n real ones (copy_out and accel_out clear only the real ones)
@@ -1456,7 +1458,7 @@ void layout_forces_f4(const FaceModel& m, const Kernels& k, const Real* drive_ta
     }
   }  // else f4 is already zero
   run_layout(k, m.force_layout, m.spring_law, 3, x4, f4, b.run_soa[0].data());
-  if (m.has_drives()) k.drives(m.drives, drive_target, x4, f4);
+  if (m.has_drives()) k.drives(m.drives, drive_target, x4, f4, nullptr, 0);
 }
 
 // the same at positions x (copied into x4 first)
@@ -1466,43 +1468,18 @@ void static_forces_f4(const FaceModel& m, const Kernels& k, const Real* x, const
   layout_forces_f4(m, k, drive_target, b);
 }
 
-// ForceBuffers::early / late for the model's drives: the layout's spans with every block that
-// holds a driven node moved from early to late. Allocation-free once the buffers have grown.
-void split_for_drives(const FaceModel& m, ForceBuffers& b) {
-  const ForceLayout& top = m.force_layout;
-  b.drive_blocks.clear();
-  for (const DriveNode& d : m.drives) b.drive_blocks.push_back(d.node / 4 * 4);
-  std::sort(b.drive_blocks.begin(), b.drive_blocks.end());
-  b.drive_blocks.erase(std::unique(b.drive_blocks.begin(), b.drive_blocks.end()), b.drive_blocks.end());
-  for (int h = 0; h < 2; ++h) {
-    b.early[h].clear();
-    b.late[h] = top.half_late[h];
-    const std::vector<Index>& runs = top.half_early[h];
-    for (std::size_t r = 0; r < runs.size(); r += 2) {
-      Index lo = runs[r];
-      const Index hi = runs[r + 1];
-      for (auto it = std::lower_bound(b.drive_blocks.begin(), b.drive_blocks.end(), lo);
-           it != b.drive_blocks.end() && *it < hi; ++it) {
-        if (*it > lo) b.early[h].insert(b.early[h].end(), {lo, *it});
-        lo = std::min(*it + 4, hi);
-        b.late[h].insert(b.late[h].end(), {*it, lo});
-      }
-      if (hi > lo) b.early[h].insert(b.early[h].end(), {lo, hi});
-    }
-  }
-}
-
 // The partitioned model (ForceLayout::parts): `n_passes` force evaluations in one parallel region.
 // Pass p copies xs[p] into x4 first (a null xs[p]: x4 already holds the positions, written by the
 // previous pass's output), then out(p, f4, f4b, lo, hi) consumes the force f4 + f4b of nodes
 // [lo, hi) of the thread's range and must leave both zero there (an update that may write the
 // next pass's positions into x4). Threads split the node loops into ranges (multiples of 4 nodes,
-// so the SIMD output passes treat every node alike), run the two halves concurrently, then one
-// thread adds the terms across the cut and the drives: three synchronisations per pass.
+// so the SIMD output passes treat every node alike), run the two halves concurrently (each with
+// the drives on its nodes), then one thread adds the terms across the cut.
 // The second half accumulates into its own buffer (f4_second): the halves' nodes interleave in
 // memory, and sharing f4's cache lines between the threads measured as slow as one thread (false
-// sharing). Each node's force is then (gravity + first half + cut + drives) + second half, the same
-// sums in the same order whatever the thread count, so the result does not depend on it.
+// sharing). Each node's force is then (gravity + first half + its drives + cut) + (second half +
+// its drives), the same sums in the same order whatever the thread count, so the result does not
+// depend on it.
 template <class Out>
 void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, const Real* const* xs,
                         const Real* drive_target, ForceBuffers& b, const Out& out) {
@@ -1511,7 +1488,19 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
   Real* f4b = b.f4_second.data();
   Real* x4 = b.x4.data();
   const auto& parts = m.force_layout.parts;
-  auto half = [&](int h) { run_layout(k, parts[h], m.spring_law, 3, x4, h == 0 ? f4 : f4b, b.run_soa[h].data()); };
+  // each half's drives (drives are attached after the layout is built, so they are sorted here,
+  // once per call)
+  if (m.has_drives()) {
+    for (auto& list : b.half_drives) list.clear();
+    for (std::size_t d = 0; d < m.drives.size(); ++d)
+      b.half_drives[m.force_layout.node_half[m.drives[d].node]].push_back(static_cast<std::uint32_t>(d));
+  }
+  auto half = [&](int h) {
+    Real* fh = h == 0 ? f4 : f4b;
+    run_layout(k, parts[h], m.spring_law, 3, x4, fh, b.run_soa[h].data());
+    if (m.has_drives())
+      k.drives(m.drives, drive_target, x4, fh, b.half_drives[h].data(), static_cast<Index>(b.half_drives[h].size()));
+  };
   // the input pass of one half's nodes (run by the thread that then runs that half: its positions
   // stay in that core's cache)
   auto start_half = [&](int p, int h) {
@@ -1522,28 +1511,20 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
   auto finish = [&](int p, Index lo, Index hi) {
     if (hi > lo) out(p, f4 + 4 * lo, f4b + 4 * lo, lo, hi);
   };
-  auto cut_and_drives = [&] {
-    run_layout(k, parts[2], m.spring_law, 3, x4, f4, b.run_soa[2].data());
-    if (m.has_drives()) k.drives(m.drives, drive_target, x4, f4);
-  };
+  auto cut = [&] { run_layout(k, parts[2], m.spring_law, 3, x4, f4, b.run_soa[2].data()); };
 #ifdef _OPENMP
   if (b.threads > 1) {
     // Two threads, but neither ever waits for work the other has not started: each phase holds two
-    // tasks that either thread claims: the halves (each with its input pass), then the output
-    // pass: task 0 the cut and the drives, then half 0's blocks; task 1 half 1's blocks, first
-    // those no cut term or drive touches (while the cut runs), then, once the cut is done, the
-    // others. On a machine whose other core is busy the helper is often descheduled, and OpenMP
+    // tasks that either thread claims: the halves (each with its input pass and its drives), then
+    // the output pass: task 0 the cut, then half 0's blocks; task 1 half 1's blocks, first those
+    // no cut term touches (while the cut runs), then, once the cut is done, the others. On a machine whose other core is busy the helper is often descheduled, and OpenMP
     // barriers (which wait for every thread, spinning by default) then measured 20-60x slower
     // than one thread; with claiming, thread 0 simply does the unclaimed task itself. The helper
     // sleeps (futex) between phases. Who runs a task does not change what it computes.
     constexpr std::uint64_t kExit = ~std::uint64_t(0);
     std::atomic<std::uint64_t> word{0};  // (phase << 8) | next task index to claim
     std::atomic<int> done{0};            // tasks finished in the current phase
-    std::atomic<int> cut_done{0};        // passes whose cut and drives are in f4
-    const bool drives = m.has_drives();
-    if (drives) split_for_drives(m, b);
-    const std::vector<Index>& early1 = drives ? b.early[1] : m.force_layout.half_early[1];
-    const std::vector<Index>& late1 = drives ? b.late[1] : m.force_layout.half_late[1];
+    std::atomic<int> cut_done{0};        // passes whose cut terms are in f4
     auto finish_runs = [&](int pass, const std::vector<Index>& runs) {
       for (std::size_t r = 0; r < runs.size(); r += 2) finish(pass, runs[r], runs[r + 1]);
     };
@@ -1553,13 +1534,13 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
         start_half(pass, task);
         half(task);
       } else if (task == 0) {
-        cut_and_drives();
+        cut();
         cut_done.store(pass + 1, std::memory_order_release);
         finish_runs(pass, m.force_layout.half_blocks[0]);
       } else {
-        finish_runs(pass, early1);
+        finish_runs(pass, m.force_layout.half_early[1]);
         while (cut_done.load(std::memory_order_acquire) <= pass) _mm_pause();  // task 0 is running
-        finish_runs(pass, late1);
+        finish_runs(pass, m.force_layout.half_late[1]);
       }
     };
     // claims and runs tasks of phase `ph` until none is left. Thread 0 comes with task 0 claimed
@@ -1594,7 +1575,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
         };
         for (int p = 0; p < n_passes; ++p) {
           publish();  // the halves (each with its input pass)
-          publish();  // the cut and the drives, and the output pass
+          publish();  // the cut and the output pass
         }
         word.store(kExit, std::memory_order_release);
         word.notify_one();
@@ -1625,7 +1606,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
     half(0);
     start_half(p, 1);
     half(1);
-    cut_and_drives();
+    cut();
     finish(p, 0, n);
   }
   clear_sinks(m, f4);

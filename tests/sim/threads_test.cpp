@@ -124,9 +124,10 @@ TEST(Threads, TheCutKeepsEachHalfContiguousInMemory) {
   EXPECT_EQ(std::count(cover.begin(), cover.end(), 1), face.n_nodes);
 }
 
-TEST(Threads, OnlyBlocksWithoutCutTermsAreOutputBeforeTheCut) {
+TEST(Threads, OnlyBlocksWithoutCutTermsAreOutputBeforeTheCutAndEachHalfAddsItsDrives) {
   // the helper outputs the "early" blocks of its half while thread 0 adds the terms across the
-  // cut: early and late split each half's blocks, and every node of a cut term is late
+  // cut: early and late split each half's blocks, and every node of a cut term is late (the
+  // drives are added by each half's own task)
   const FaceModel& face = refined_face().model;
   const ForceLayout& L = face.force_layout;
   std::vector<int> late(static_cast<std::size_t>(face.n_nodes), 0), cover(late.size(), 0);
@@ -152,27 +153,20 @@ TEST(Threads, OnlyBlocksWithoutCutTermsAreOutputBeforeTheCut) {
   EXPECT_GT(cut_terms, 0);
   const auto n_late = std::count(late.begin(), late.end(), 1);
   EXPECT_LT(n_late, face.n_nodes / 5);  // most of the output overlaps the cut
-  // drives are attached after the layout: a two-thread evaluation moves their blocks to late
+  // drives are attached after the layout: each half's task adds the drives on its own nodes
   ASSERT_TRUE(face.has_drives());
   const SimState s = start(face, &refined_face().rig);
   ForceBuffers b = make_force_buffers(face);
   b.threads = 2;
   Matrix3X f(3, face.n_nodes);
   static_forces(face, s.x.data(), s.drive_target.data(), f.data(), b);
-  std::vector<int> early_now(late.size(), 0), late_now(late.size(), 0);
-  for (int h = 0; h < 2; ++h) {
-    for (std::size_t r = 0; r < b.early[h].size(); r += 2)
-      for (Index v = b.early[h][r]; v < b.early[h][r + 1]; ++v) ++early_now[v];
-    for (std::size_t r = 0; r < b.late[h].size(); r += 2)
-      for (Index v = b.late[h][r]; v < b.late[h][r + 1]; ++v) ++late_now[v];
-  }
-  for (Index v = 0; v < face.n_nodes; ++v) {
-    ASSERT_EQ(early_now[v] + late_now[v], 1) << v;
-    if (late[v]) {
-      EXPECT_EQ(late_now[v], 1) << v;
+  std::vector<int> listed(face.drives.size(), 0);
+  for (int h = 0; h < 2; ++h)
+    for (std::uint32_t d : b.half_drives[h]) {
+      ++listed[d];
+      EXPECT_EQ(half[face.drives[d].node], h) << d;
     }
-  }
-  for (const DriveNode& d : face.drives) EXPECT_EQ(late_now[d.node], 1) << d.node;
+  EXPECT_EQ(std::count(listed.begin(), listed.end(), 1), static_cast<long>(face.drives.size()));
 }
 
 TEST(Threads, FusedPartitionedRk2TracksAnRk2OnThePlainLoops) {

@@ -161,6 +161,7 @@ struct ForceLayout {
   // half_blocks split by whether a block holds a node of a term across the cut ("late": its output
   // waits for the cut) or not ("early": output while the cut runs on the other thread)
   std::vector<Index> half_early[2], half_late[2];
+  std::vector<std::uint8_t> node_half;  // the half (0 or 1) of each node
   /// Sink nodes after the n_nodes real ones in the AoS4 buffers (1, or 3 with parts).
   Index n_sinks() const { return parts.empty() ? 1 : 3; }
 

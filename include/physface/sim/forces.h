@@ -19,9 +19,8 @@ struct ForceBuffers {
   AlignedVector<Real> x4;  // 4 * (n_nodes + n_sinks) positions copied from x
   AlignedVector<Real> f4;  // 4 * (n_nodes + n_sinks) force accumulator; all zero between calls
   AlignedVector<Real> f4_second;  // partitioned models: the second half's accumulator (same size; zero)
-  // partitioned models with drives: ForceLayout::half_early / half_late with the driven nodes'
-  // blocks moved to late (drives are attached after the layout is built), and those blocks
-  std::vector<Index> early[2], late[2], drive_blocks;
+  // partitioned models with drives: the drives (indices into FaceModel::drives) on each half's nodes
+  std::vector<std::uint32_t> half_drives[2];
   // per layout (the whole one, or each part) with offset runs: its positions window and its two
   // force accumulators (ForceLayout::run_buffer_size; zero between calls but for positions)
   std::vector<AlignedVector<Real>> run_soa;
