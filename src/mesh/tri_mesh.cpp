@@ -271,7 +271,19 @@ TriMesh reorder_for_locality(const TriMesh& mesh, Index keep_first) {
     std::nth_element(xs.begin(), xs.begin() + static_cast<std::ptrdiff_t>(xs.size() / 2), xs.end());
     mid_x = xs[xs.size() / 2];
   }
-  auto code = [&](const Vec3& p) { return (static_cast<std::uint64_t>(p.x() >= mid_x) << 63) | morton(p, lo, extent); };
+  // within each side, the slab next to the cut (two mean edge lengths wide) lies next to the other
+  // side: the terms across the cut then touch a few contiguous ranges of nodes, not blocks all
+  // over the side (their output waits for the cut and ran ~5x slower per node when scattered)
+  Real edge = 0;
+  for (Index t = 0; t < nt; ++t)
+    for (int c = 0; c < 3; ++c)
+      edge += (mesh.vertices.col(mesh.triangles(c, t)) - mesh.vertices.col(mesh.triangles((c + 1) % 3, t))).norm();
+  const Real band = nt > 0 ? 2.0 * edge / (3.0 * static_cast<Real>(nt)) : 0.0;
+  auto code = [&](const Vec3& p) {
+    const bool right = p.x() >= mid_x, near = std::abs(p.x() - mid_x) < band;
+    return (static_cast<std::uint64_t>(right) << 63) | (static_cast<std::uint64_t>(near != right) << 62) |
+           morton(p, lo, extent) >> 1;
+  };
   std::vector<std::pair<std::uint64_t, Index>> key;
   for (Index v = keep_first; v < nv; ++v) key.push_back({code(mesh.vertices.col(v)), v});
   std::sort(key.begin(), key.end());

@@ -63,8 +63,10 @@ std::vector<Index> subdivision_order(const TriMesh& mesh);
 
 /// The same surface renumbered for memory locality: the vertices from keep_first on (the earlier
 /// ones keep their ids, which landmarks and muscle files refer to) and all triangles, those with
-/// x below the median first, each side along a Morton curve. The parallel force evaluation cuts
-/// the lattice at its median x; after this each thread's nodes fill whole cache lines.
+/// x below the median first, each side along a Morton curve with the slab next to the median
+/// (two mean edge lengths) at the side's end nearest the other side. The parallel force evaluation
+/// cuts the lattice at its median x; after this each thread's nodes fill whole cache lines and the
+/// terms across the cut touch a few contiguous ranges.
 TriMesh reorder_for_locality(const TriMesh& mesh, Index keep_first);
 
 }  // namespace physface
