@@ -622,6 +622,8 @@ void build_force_layout(FaceModel& m, bool offset_runs) {
   for (std::size_t e = 0; e < m.volumes.size(); ++e)
     if (volume_part[e] == 2)
       for (int a = 0; a < m.volumes[e].n_nodes; ++a) cut_block[m.volumes[e].node[a] / 4] = 1;
+  for (Index v = 0; v < m.n_nodes; ++v)  // a block with nodes of both halves needs both accumulators
+    if (half[v] != half[v / 4 * 4]) cut_block[v / 4] = 1;
   for (int h = 0; h < 2; ++h)
     for (std::size_t r = 0; r < top.half_blocks[h].size(); r += 2)
       for (Index v = top.half_blocks[h][r]; v < top.half_blocks[h][r + 1]; v += 4)
@@ -1477,13 +1479,13 @@ void static_forces_f4(const FaceModel& m, const Kernels& k, const Real* x, const
 // the drives on its nodes), then one thread adds the terms across the cut.
 // The second half accumulates into its own buffer (f4_second): the halves' nodes interleave in
 // memory, and sharing f4's cache lines between the threads measured as slow as one thread (false
-// sharing). Each node's force is then (gravity + first half + its drives + cut) + (second half +
-// its drives), the same sums in the same order whatever the thread count, so the result does not
-// depend on it.
+// sharing). Each half's nodes get their gravity, terms and drives in their half's buffer; the
+// blocks the cut touches (or that hold nodes of both halves) are output from f4 + f4b, f4 holding
+// the cut's terms, the others from their half's buffer alone (half the reads and clears). The
+// same sums in the same order whatever the thread count, so the result does not depend on it.
 template <class Out>
 void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, const Real* const* xs,
                         const Real* drive_target, ForceBuffers& b, const Out& out) {
-  const Index n = m.n_nodes;
   Real* f4 = b.f4.data();
   Real* f4b = b.f4_second.data();
   Real* x4 = b.x4.data();
@@ -1506,11 +1508,18 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
   auto start_half = [&](int p, int h) {
     const std::vector<Index>& runs = m.force_layout.half_nodes[h];
     if (xs[p] || m.has_gravity)
-      for (std::size_t r = 0; r < runs.size(); r += 2) start_nodes(m, xs[p], x4, f4, runs[r], runs[r + 1]);
+      for (std::size_t r = 0; r < runs.size(); r += 2)
+        start_nodes(m, xs[p], x4, h == 0 ? f4 : f4b, runs[r], runs[r + 1]);
   };
-  auto finish = [&](int p, Index lo, Index hi) {
-    if (hi > lo) out(p, f4 + 4 * lo, f4b + 4 * lo, lo, hi);
+  // the output of the blocks in `runs`: from their half's accumulator alone (early blocks), or
+  // from f4 + f4b (late ones: the cut's terms are in f4)
+  auto finish_runs = [&](int p, const std::vector<Index>& runs, Real* own) {
+    for (std::size_t r = 0; r < runs.size(); r += 2) {
+      const Index lo = runs[r], hi = runs[r + 1];
+      if (hi > lo) out(p, (own ? own : f4) + 4 * lo, own ? nullptr : f4b + 4 * lo, lo, hi);
+    }
   };
+  const ForceLayout& top = m.force_layout;
   auto cut = [&] { run_layout(k, parts[2], m.spring_law, 3, x4, f4, b.run_soa[2].data()); };
 #ifdef _OPENMP
   if (b.threads > 1) {
@@ -1525,9 +1534,6 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
     std::atomic<std::uint64_t> word{0};  // (phase << 8) | next task index to claim
     std::atomic<int> done{0};            // tasks finished in the current phase
     std::atomic<int> cut_done{0};        // passes whose cut terms are in f4
-    auto finish_runs = [&](int pass, const std::vector<Index>& runs) {
-      for (std::size_t r = 0; r < runs.size(); r += 2) finish(pass, runs[r], runs[r + 1]);
-    };
     // phase ph = 1, 2, ...: kind (ph - 1) % 2 (0 the halves, 1 the output pass) of pass (ph - 1) / 2
     auto run_task = [&](int kind, int pass, int task) {
       if (kind == 0) {
@@ -1536,11 +1542,12 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
       } else if (task == 0) {
         cut();
         cut_done.store(pass + 1, std::memory_order_release);
-        finish_runs(pass, m.force_layout.half_blocks[0]);
+        finish_runs(pass, top.half_early[0], f4);
+        finish_runs(pass, top.half_late[0], nullptr);
       } else {
-        finish_runs(pass, m.force_layout.half_early[1]);
+        finish_runs(pass, top.half_early[1], f4b);
         while (cut_done.load(std::memory_order_acquire) <= pass) _mm_pause();  // task 0 is running
-        finish_runs(pass, m.force_layout.half_late[1]);
+        finish_runs(pass, top.half_late[1], nullptr);
       }
     };
     // claims and runs tasks of phase `ph` until none is left. Thread 0 comes with task 0 claimed
@@ -1607,7 +1614,10 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
     start_half(p, 1);
     half(1);
     cut();
-    finish(p, 0, n);
+    finish_runs(p, top.half_early[0], f4);
+    finish_runs(p, top.half_early[1], f4b);
+    finish_runs(p, top.half_late[0], nullptr);
+    finish_runs(p, top.half_late[1], nullptr);
   }
   clear_sinks(m, f4);
   clear_sinks(m, f4b);
@@ -1617,10 +1627,11 @@ void partitioned_forces(const FaceModel& m, const Kernels& k, const Real* x, con
                         ForceBuffers& b, Real* f, Real* a) {
   const Real* xs[1] = {x};
   partitioned_passes(m, k, 1, xs, drive_target, b, [&](int, Real* f4, Real* f4b, Index lo, Index hi) {
-    for (Index i = 0; i < 4 * (hi - lo); ++i) {
-      f4[i] += f4b[i];
-      f4b[i] = 0;
-    }
+    if (f4b)
+      for (Index i = 0; i < 4 * (hi - lo); ++i) {
+        f4[i] += f4b[i];
+        f4b[i] = 0;
+      }
     if (a) k.accel_out(m.node_inv_mass.data() + lo, m.node_damping.data() + lo, f4, v + 3 * lo, f + 3 * lo, a + 3 * lo,
                        hi - lo);
     else k.copy_out(f4, f + 3 * lo, hi - lo, false);
