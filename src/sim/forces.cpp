@@ -48,10 +48,10 @@
 //   reference to ~1e-15 relative; paths may differ from each other in the last bits.
 // * Threads (models with >= ForceLayout::kParallelMinSprings springs): the layout is built as two
 //   halves cut at the median x plus the terms across the cut. The halves run concurrently (each
-//   with the drives on its nodes, writing only its own nodes and its own sink), then thread 0 adds
-//   the cut while the other outputs the blocks of its half the cut does not touch; node loops split
-//   into ranges. No per-thread accumulators, no reduction, no atomics, and every node sums its
-//   terms in the same order on 1 or 2 threads: bit-identical results.
+//   with the drives on its nodes, into its own accumulator), thread 0 adds the cut after its half
+//   (while the other half may still run), and the output pass splits the node range by half. No
+//   reduction over threads, no atomics on data, and every node sums its terms in the same order on
+//   1 or 2 threads: bit-identical results.
 //
 // Measured on the default face (2,256 nodes, 9,546 springs, 852 tets + 852 prisms, 201 drives),
 // one core of the shared 2-core Zen 5 VM (~2 GHz, AVX-512 path), old and new interleaved in one
@@ -1472,17 +1472,15 @@ void static_forces_f4(const FaceModel& m, const Kernels& k, const Real* x, const
 
 // The partitioned model (ForceLayout::parts): `n_passes` force evaluations in one parallel region.
 // Pass p copies xs[p] into x4 first (a null xs[p]: x4 already holds the positions, written by the
-// previous pass's output), then out(p, f4, f4b, lo, hi) consumes the force f4 + f4b of nodes
-// [lo, hi) of the thread's range and must leave both zero there (an update that may write the
-// next pass's positions into x4). Threads split the node loops into ranges (multiples of 4 nodes,
-// so the SIMD output passes treat every node alike), run the two halves concurrently (each with
-// the drives on its nodes), then one thread adds the terms across the cut.
-// The second half accumulates into its own buffer (f4_second): the halves' nodes interleave in
-// memory, and sharing f4's cache lines between the threads measured as slow as one thread (false
-// sharing). Each half's nodes get their gravity, terms and drives in their half's buffer; the
-// blocks the cut touches (or that hold nodes of both halves) are output from f4 + f4b, f4 holding
-// the cut's terms, the others from their half's buffer alone (half the reads and clears). The
-// same sums in the same order whatever the thread count, so the result does not depend on it.
+// previous pass's output), then out(p, f4, f4b, lo, hi) consumes the force f4 (+ f4b if not null)
+// of nodes [lo, hi) and must leave them zero there (an update that may write the next pass's
+// positions into x4). Node loops run in ranges of whole 4-node blocks (the SIMD output passes then
+// treat every node alike). Each half has its own accumulator (f4, f4_second: sharing f4's cache
+// lines between the threads measured as slow as one thread) for its nodes' gravity, terms and
+// drives; the terms across the cut go into f4 after the first half's. The blocks the cut touches
+// (or that hold nodes of both halves: ForceLayout::half_late) are output from f4 + f4_second, the
+// others from their half's accumulator alone. The same sums in the same order whatever the thread
+// count, so the result does not depend on it.
 template <class Out>
 void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, const Real* const* xs,
                         const Real* drive_target, ForceBuffers& b, const Out& out) {
@@ -1525,34 +1523,30 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
   if (b.threads > 1) {
     // Two threads, but neither ever waits for work the other has not started: each phase holds two
     // tasks that either thread claims: the halves (each with its input pass and its drives), then
-    // the output pass: task 0 the cut, then half 0's blocks; task 1 half 1's blocks, first those
-    // no cut term touches (while the cut runs), then, once the cut is done, the others. On a machine whose other core is busy the helper is often descheduled, and OpenMP
-    // barriers (which wait for every thread, spinning by default) then measured 20-60x slower
-    // than one thread; with claiming, thread 0 simply does the unclaimed task itself. The helper
-    // sleeps (futex) between phases. Who runs a task does not change what it computes.
+    // the output pass (each half's blocks). Thread 0 comes with task 0 claimed at publication, so
+    // each half's data stays in one core's cache from phase to phase (left to a race for the
+    // claim, the halves changed cores in about one phase in six), and after task 0 it adds the
+    // terms across the cut into f4 while the other half may still be running (that half writes
+    // only f4_second). On a machine whose other core is busy the helper is often descheduled, and
+    // OpenMP barriers (which wait for every thread, spinning by default) then measured 20-60x
+    // slower than one thread; with claiming, thread 0 simply does the unclaimed task itself. The
+    // helper sleeps (futex) between phases. Who runs a task does not change what it computes.
     constexpr std::uint64_t kExit = ~std::uint64_t(0);
     std::atomic<std::uint64_t> word{0};  // (phase << 8) | next task index to claim
     std::atomic<int> done{0};            // tasks finished in the current phase
-    std::atomic<int> cut_done{0};        // passes whose cut terms are in f4
+    std::atomic<int> inputs{0};          // input passes done in the current phase (the cut reads both)
     // phase ph = 1, 2, ...: kind (ph - 1) % 2 (0 the halves, 1 the output pass) of pass (ph - 1) / 2
     auto run_task = [&](int kind, int pass, int task) {
       if (kind == 0) {
         start_half(pass, task);
+        inputs.fetch_add(1, std::memory_order_release);
         half(task);
-      } else if (task == 0) {
-        cut();
-        cut_done.store(pass + 1, std::memory_order_release);
-        finish_runs(pass, top.half_early[0], f4);
-        finish_runs(pass, top.half_late[0], nullptr);
       } else {
-        finish_runs(pass, top.half_early[1], f4b);
-        while (cut_done.load(std::memory_order_acquire) <= pass) _mm_pause();  // task 0 is running
-        finish_runs(pass, top.half_late[1], nullptr);
+        finish_runs(pass, top.half_early[task], task == 0 ? f4 : f4b);
+        finish_runs(pass, top.half_late[task], nullptr);
       }
     };
-    // claims and runs tasks of phase `ph` until none is left. Thread 0 comes with task 0 claimed
-    // at publication, so each half's data stays in one core's cache from phase to phase (left to
-    // a race for the claim, the halves changed cores in about one phase in six)
+    // runs task 0 (thread 0), then claims and runs tasks of phase `ph` until none is left
     auto work = [&](std::uint64_t ph, bool with_task_0) {
       const int kind = static_cast<int>((ph - 1) % 2), pass = static_cast<int>((ph - 1) / 2);
       if (with_task_0) {
@@ -1567,6 +1561,11 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
           w = word.load(std::memory_order_acquire);
         }
       }
+      if (with_task_0 && kind == 0) {
+        // task 1 is claimed by now (run above if the helper had not): its input pass is under way
+        while (inputs.load(std::memory_order_acquire) < 2) _mm_pause();
+        cut();
+      }
     };
 #pragma omp parallel num_threads(2)
     {
@@ -1574,6 +1573,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
         std::uint64_t ph = 0;
         auto publish = [&] {
           done.store(0, std::memory_order_relaxed);
+          inputs.store(0, std::memory_order_relaxed);
           word.store(++ph << 8 | 1, std::memory_order_release);
           word.notify_one();
           work(ph, true);
@@ -1581,8 +1581,8 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
             if (spins > 64) std::this_thread::yield();
         };
         for (int p = 0; p < n_passes; ++p) {
-          publish();  // the halves (each with its input pass)
-          publish();  // the cut and the output pass
+          publish();  // the halves (each with its input pass and drives), and the cut
+          publish();  // the output pass
         }
         word.store(kExit, std::memory_order_release);
         word.notify_one();

@@ -124,10 +124,10 @@ TEST(Threads, TheCutKeepsEachHalfContiguousInMemory) {
   EXPECT_EQ(std::count(cover.begin(), cover.end(), 1), face.n_nodes);
 }
 
-TEST(Threads, OnlyBlocksWithoutCutTermsAreOutputBeforeTheCutAndEachHalfAddsItsDrives) {
-  // the helper outputs the "early" blocks of its half while thread 0 adds the terms across the
-  // cut: early and late split each half's blocks, and every node of a cut term is late (the
-  // drives are added by each half's own task)
+TEST(Threads, LateBlocksHoldEveryNodeOfTheCutAndEachHalfAddsItsDrives) {
+  // "early" blocks are output from their half's accumulator alone: early and late split each
+  // half's blocks, every node of a cut term and every block with nodes of both halves is late
+  // (the drives are added by each half's own task)
   const FaceModel& face = refined_face().model;
   const ForceLayout& L = face.force_layout;
   std::vector<int> late(static_cast<std::size_t>(face.n_nodes), 0), cover(late.size(), 0);
@@ -151,8 +151,12 @@ TEST(Threads, OnlyBlocksWithoutCutTermsAreOutputBeforeTheCutAndEachHalfAddsItsDr
       EXPECT_TRUE(late[face.spring_i[k]] && late[face.spring_j[k]]) << k;
     }
   EXPECT_GT(cut_terms, 0);
+  for (Index v = 0; v < face.n_nodes; ++v)
+    if (half[v] != half[v / 4 * 4]) {
+      EXPECT_TRUE(late[v] && late[v / 4 * 4]) << v;
+    }
   const auto n_late = std::count(late.begin(), late.end(), 1);
-  EXPECT_LT(n_late, face.n_nodes / 5);  // most of the output overlaps the cut
+  EXPECT_LT(n_late, face.n_nodes / 5);  // most blocks read one accumulator
   // drives are attached after the layout: each half's task adds the drives on its own nodes
   ASSERT_TRUE(face.has_drives());
   const SimState s = start(face, &refined_face().rig);

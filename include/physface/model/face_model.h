@@ -159,8 +159,7 @@ struct ForceLayout {
   // contiguous in memory, as on the refined face: see reorder_for_locality)
   std::vector<Index> half_nodes[2], half_blocks[2];
   // half_blocks split by whether a block holds a node of a term across the cut or nodes of both
-  // halves ("late": output after the cut, from both halves' accumulators) or not ("early": from its
-  // half's accumulator alone, while the cut runs on the other thread)
+  // halves ("late": output from both halves' accumulators) or not ("early": from its half's alone)
   std::vector<Index> half_early[2], half_late[2];
   std::vector<std::uint8_t> node_half;  // the half (0 or 1) of each node
   /// Sink nodes after the n_nodes real ones in the AoS4 buffers (1, or 3 with parts).
