@@ -177,6 +177,20 @@ TEST(Expressions, MoveTheRefinedFacesLandmarksAsOnTheInputMesh) {
   }
 }
 
+TEST(Expressions, TheOtherFourAlsoSettleOnTheOnceRefinedFaceWithEveryElementRightSideOut) {
+  // docs/scenes.md: refine = 1 settles all six expressions (happiness and surprise above); from
+  // refine = 2 the thinner elements buckle, which is documented, not tested
+  World fine;
+  ASSERT_TRUE(load_world("face", {"scene.refine=1"}, &fine).ok);
+  for (const char* name : {"sadness", "anger", "fear", "disgust"}) {
+    SCOPED_TRACE(name);
+    SettleResult res;
+    ASSERT_TRUE(settle(fine, expression(name), &res).ok);
+    EXPECT_EQ(res.summary.termination, Termination::converged) << res.summary.message;
+    EXPECT_EQ(first_inverted_element(fine.model, res.state), -1);
+  }
+}
+
 TEST(Expressions, EachProducesItsPrototypesMotions) {
   const auto happy = settle_with(expression("happiness"));
   EXPECT_GT(happy[kCornerR].y(), 0.1);
