@@ -594,17 +594,26 @@ void build_force_layout(FaceModel& m, bool offset_runs) {
     std::vector<char> h = halves_along(axis);
     if (switches(h) < switches(half)) half = std::move(h);
   }
-  // part of a term: 0 or 1 if all its nodes lie in that half, else 2
+  // part of a term: 0 or 1 if all its nodes lie in that half, else 2 (across the cut); a block of
+  // 4 nodes is "late" if it holds a node of a term across the cut or nodes of both halves (its
+  // output then needs both halves' accumulators)
   std::vector<char> spring_part(n_springs), volume_part(m.volumes.size());
-  for (Index k = 0; k < m.n_springs; ++k)
+  std::vector<char> late_block(static_cast<std::size_t>((m.n_nodes + 3) / 4), 0);
+  for (Index k = 0; k < m.n_springs; ++k) {
     spring_part[k] = half[m.spring_i[k]] == half[m.spring_j[k]] ? half[m.spring_i[k]] : 2;
+    if (spring_part[k] == 2) late_block[m.spring_i[k] / 4] = late_block[m.spring_j[k] / 4] = 1;
+  }
   for (std::size_t e = 0; e < m.volumes.size(); ++e) {
     const VolumeElement& el = m.volumes[e];
     char p = half[el.node[0]];
     for (int a = 1; a < el.n_nodes; ++a)
       if (half[el.node[a]] != p) p = 2;
     volume_part[e] = p;
+    if (p == 2)
+      for (int a = 0; a < el.n_nodes; ++a) late_block[el.node[a] / 4] = 1;
   }
+  for (Index v = 0; v < m.n_nodes; ++v)
+    if (half[v] != half[v / 4 * 4]) late_block[v / 4] = 1;
   ForceLayout top;
   auto add_run = [](std::vector<Index>& runs, Index lo, Index hi) {
     if (!runs.empty() && runs.back() == lo) runs.back() = hi;
@@ -614,20 +623,10 @@ void build_force_layout(FaceModel& m, bool offset_runs) {
   top.node_half.assign(half.begin(), half.end());
   // blocks of 4 nodes, owned by the half of their first node: the SIMD output pass then groups the
   // nodes as on one thread (a node's bits must not depend on the thread count)
-  for (Index v = 0; v < m.n_nodes; v += 4)
-    add_run(top.half_blocks[static_cast<int>(half[v])], v, std::min(v + 4, m.n_nodes));
-  std::vector<char> cut_block(static_cast<std::size_t>((m.n_nodes + 3) / 4), 0);
-  for (Index k = 0; k < m.n_springs; ++k)
-    if (spring_part[k] == 2) cut_block[m.spring_i[k] / 4] = cut_block[m.spring_j[k] / 4] = 1;
-  for (std::size_t e = 0; e < m.volumes.size(); ++e)
-    if (volume_part[e] == 2)
-      for (int a = 0; a < m.volumes[e].n_nodes; ++a) cut_block[m.volumes[e].node[a] / 4] = 1;
-  for (Index v = 0; v < m.n_nodes; ++v)  // a block with nodes of both halves needs both accumulators
-    if (half[v] != half[v / 4 * 4]) cut_block[v / 4] = 1;
-  for (int h = 0; h < 2; ++h)
-    for (std::size_t r = 0; r < top.half_blocks[h].size(); r += 2)
-      for (Index v = top.half_blocks[h][r]; v < top.half_blocks[h][r + 1]; v += 4)
-        add_run(cut_block[v / 4] ? top.half_late[h] : top.half_early[h], v, std::min(v + 4, m.n_nodes));
+  for (Index v = 0; v < m.n_nodes; v += 4) {
+    const int h = half[v];
+    add_run(late_block[v / 4] ? top.half_late[h] : top.half_early[h], v, std::min(v + 4, m.n_nodes));
+  }
   top.n_nodes = m.n_nodes;
   top.n_springs = m.n_springs;
   top.n_volumes = static_cast<Index>(m.volumes.size());
@@ -1484,30 +1483,29 @@ void static_forces_f4(const FaceModel& m, const Kernels& k, const Real* x, const
 template <class Out>
 void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, const Real* const* xs,
                         const Real* drive_target, ForceBuffers& b, const Out& out) {
+  const ForceLayout& top = m.force_layout;
   Real* f4 = b.f4.data();
   Real* f4b = b.f4_second.data();
+  Real* const fh[2] = {f4, f4b};  // each half's accumulator
   Real* x4 = b.x4.data();
-  const auto& parts = m.force_layout.parts;
-  // each half's drives (drives are attached after the layout is built, so they are sorted here,
+  // each half's drives (drives are attached after the layout is built, so they are split here,
   // once per call)
   if (m.has_drives()) {
     for (auto& list : b.half_drives) list.clear();
     for (std::size_t d = 0; d < m.drives.size(); ++d)
-      b.half_drives[m.force_layout.node_half[m.drives[d].node]].push_back(static_cast<std::uint32_t>(d));
+      b.half_drives[top.node_half[m.drives[d].node]].push_back(static_cast<std::uint32_t>(d));
   }
   auto half = [&](int h) {
-    Real* fh = h == 0 ? f4 : f4b;
-    run_layout(k, parts[h], m.spring_law, 3, x4, fh, b.run_soa[h].data());
+    run_layout(k, top.parts[h], m.spring_law, 3, x4, fh[h], b.run_soa[h].data());
     if (m.has_drives())
-      k.drives(m.drives, drive_target, x4, fh, b.half_drives[h].data(), static_cast<Index>(b.half_drives[h].size()));
+      k.drives(m.drives, drive_target, x4, fh[h], b.half_drives[h].data(), static_cast<Index>(b.half_drives[h].size()));
   };
   // the input pass of one half's nodes (run by the thread that then runs that half: its positions
   // stay in that core's cache)
   auto start_half = [&](int p, int h) {
-    const std::vector<Index>& runs = m.force_layout.half_nodes[h];
+    const std::vector<Index>& runs = top.half_nodes[h];
     if (xs[p] || m.has_gravity)
-      for (std::size_t r = 0; r < runs.size(); r += 2)
-        start_nodes(m, xs[p], x4, h == 0 ? f4 : f4b, runs[r], runs[r + 1]);
+      for (std::size_t r = 0; r < runs.size(); r += 2) start_nodes(m, xs[p], x4, fh[h], runs[r], runs[r + 1]);
   };
   // the output of the blocks in `runs`: from their half's accumulator alone (early blocks), or
   // from f4 + f4b (late ones: the cut's terms are in f4)
@@ -1517,8 +1515,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
       if (hi > lo) out(p, (own ? own : f4) + 4 * lo, own ? nullptr : f4b + 4 * lo, lo, hi);
     }
   };
-  const ForceLayout& top = m.force_layout;
-  auto cut = [&] { run_layout(k, parts[2], m.spring_law, 3, x4, f4, b.run_soa[2].data()); };
+  auto cut = [&] { run_layout(k, top.parts[2], m.spring_law, 3, x4, f4, b.run_soa[2].data()); };
 #ifdef _OPENMP
   if (b.threads > 1) {
     // Two threads, but neither ever waits for work the other has not started: each phase holds two
@@ -1542,7 +1539,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
         inputs.fetch_add(1, std::memory_order_release);
         half(task);
       } else {
-        finish_runs(pass, top.half_early[task], task == 0 ? f4 : f4b);
+        finish_runs(pass, top.half_early[task], fh[task]);
         finish_runs(pass, top.half_late[task], nullptr);
       }
     };

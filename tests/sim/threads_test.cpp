@@ -114,14 +114,7 @@ TEST(Threads, TheCutKeepsEachHalfContiguousInMemory) {
   const FaceModel& face = refined_face().model;
   const auto runs = face.force_layout.half_nodes[0].size() / 2 + face.force_layout.half_nodes[1].size() / 2;
   EXPECT_LT(static_cast<Index>(runs), face.n_nodes / 10);
-  // the output pass's blocks cover every node once, in whole blocks of four
-  std::vector<int> cover(static_cast<std::size_t>(face.n_nodes), 0);
-  for (const auto& blocks : face.force_layout.half_blocks)
-    for (std::size_t r = 0; r < blocks.size(); r += 2) {
-      EXPECT_EQ(blocks[r] % 4, 0);
-      for (Index v = blocks[r]; v < blocks[r + 1]; ++v) ++cover[v];
-    }
-  EXPECT_EQ(std::count(cover.begin(), cover.end(), 1), face.n_nodes);
+  // (that the output pass's blocks cover every node once, in whole blocks of four: below)
 }
 
 TEST(Threads, LateBlocksHoldEveryNodeOfTheCutAndEachHalfAddsItsDrives) {

@@ -153,14 +153,14 @@ struct ForceLayout {
   // results are bit-identical on 1 and 2 threads (and run to run).
   static constexpr Index kParallelMinSprings = 30000;
   std::vector<ForceLayout> parts;
-  // the nodes of each half as runs of consecutive ids (lo, hi, lo, hi, ...), exactly and in whole
-  // blocks of four: each thread copies its half's positions in and runs the output pass over the
-  // nodes whose forces its half wrote, so that cache lines stay on one core (with each half's nodes
-  // contiguous in memory, as on the refined face: see reorder_for_locality)
-  std::vector<Index> half_nodes[2], half_blocks[2];
-  // half_blocks split by whether a block holds a node of a term across the cut or nodes of both
-  // halves ("late": output from both halves' accumulators) or not ("early": from its half's alone)
-  std::vector<Index> half_early[2], half_late[2];
+  // the nodes of each half as runs of consecutive ids (lo, hi, lo, hi, ...), exactly (half_nodes)
+  // and in whole blocks of four owned by the half of their first node (half_early, half_late): each
+  // thread copies its half's positions in and runs the output pass over the blocks whose forces its
+  // half wrote, so that cache lines stay on one core (with each half's nodes contiguous in memory,
+  // as on the refined face: see reorder_for_locality). A block is late if it holds a node of a term
+  // across the cut or nodes of both halves (output from both halves' accumulators), else early
+  // (from its half's alone).
+  std::vector<Index> half_nodes[2], half_early[2], half_late[2];
   std::vector<std::uint8_t> node_half;  // the half (0 or 1) of each node
   /// Sink nodes after the n_nodes real ones in the AoS4 buffers (1, or 3 with parts).
   Index n_sinks() const { return parts.empty() ? 1 : 3; }
