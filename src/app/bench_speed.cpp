@@ -145,8 +145,8 @@ std::string run_scaling(const SpeedOptions& opt) {
   std::ofstream csv(fs::path(opt.out_dir) / "scaling.csv");
   csv << "refine,nodes,springs,volume_elements,drives,threads,rk2_steps_per_s,ns_per_spring,speedup,bit_identical\n";
   std::ostringstream md;
-  md << "## Scaling (default face refined by midpoint subdivision; RK2 midpoint, dt = 0.02, volume terms and "
-        "muscle drives on)\n\n"
+  md << "## Scaling (default face refined by midpoint subdivision; RK2 midpoint, dt = 0.02 / 4^refine (the refined "
+        "faces' step, docs/model.md), volume terms and muscle drives on)\n\n"
      << conditions() << "\n\n"
      << "| refine | nodes | springs | volume elements | threads | RK2 steps/s | ns per spring evaluation | "
         "speed-up | 1 vs 2 threads |\n|---:|---:|---:|---:|---:|---:|---:|---:|---|\n";

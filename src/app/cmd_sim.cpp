@@ -149,7 +149,13 @@ Runner add_info(CLI::App& app) {
                   << std::setw(8) << springs[l] << std::setw(12) << tets[l] << std::setw(8) << prisms[l] << "\n";
     std::cout << "muscles: " << w.rig.n_muscles() << " (" << m.drives.size() << " driven fascia nodes)"
               << (m.has_jaw ? ", jaw: " + std::to_string(m.jaw_nodes.size()) + " bone nodes on the mandible" : std::string())
-              << "\nintegrator " << integrator_name(w.scene.sim.integrator) << ", dt " << w.scene.sim.dt << "\n";
+              << "\nintegrator " << integrator_name(w.scene.sim.integrator) << ", dt " << w.scene.sim.dt;
+    if (w.scene.refine > 0) {
+      const Real k = 1 / w.scene.sim.dt_scale;
+      std::cout << " (sim.dt " << w.scene.sim.dt * k << " / " << k << ": refined " << w.scene.refine
+                << "x, its epidermis springs and volume weights " << k << "x the scene's; docs/model.md)";
+    }
+    std::cout << "\n";
     return 0;
   };
 }

@@ -40,7 +40,12 @@ Status load_world(const std::string& scene_name, const std::vector<std::string>&
       for (Index r = 0; r < sc.refine; ++r) mesh = subdivide_midpoint(mesh);
       mesh = reorder_for_locality(mesh, n_input);
       const LatticeColumns columns = subdivided_columns(coarse, mesh, sc.lattice);
-      if (Status s = build_face_model(sc.mesh_path, mesh, sc.lattice, w->model, w->warnings, &columns); !s) return s;
+      const LatticeSpec fine = refined_lattice_spec(sc.lattice, static_cast<int>(sc.refine));
+      if (Status s = build_face_model(sc.mesh_path, mesh, fine, w->model, w->warnings, &columns); !s) return s;
+      // the stiffer skin and volume terms lower the explicit limit: measured on happiness (ramp +
+      // 20 time units, bisection) 0.0355 / 0.0115 / 0.0031 at refine 0 / 1 / 2, so a quarter per level
+      w->scene.sim.dt_scale = std::pow(0.25, static_cast<Real>(sc.refine));
+      w->scene.sim.dt *= w->scene.sim.dt_scale;
       break;
     }
   }

@@ -96,6 +96,15 @@ bool LatticeSpec::is_valid(std::string* why) const {
          layer_valid(subcutaneous, "subcutaneous", why) && layer_valid(muscle, "muscle", why);
 }
 
+LatticeSpec refined_lattice_spec(const LatticeSpec& input, int levels) {
+  LatticeSpec fine = input;
+  const Real k = std::pow(4.0, levels);
+  fine.epidermis.alpha *= k;
+  fine.epidermis.beta *= k;
+  for (LayerParams* layer : {&fine.epidermis, &fine.dermis, &fine.subcutaneous, &fine.muscle}) layer->volume *= k;
+  return fine;
+}
+
 LatticeColumns subdivided_columns(const FaceModel& coarse, const TriMesh& fine, const LatticeSpec& spec) {
   const Index nc = coarse.n_surface, nv = fine.n_vertices();
   const Index fascia0 = nc + coarse.surface.n_triangles(), bone0 = fascia0 + nc;  // build_face_model's layout

@@ -336,8 +336,9 @@ std::string watchdog_message(const FaceModel& model, const SimOptions& opt, cons
     msg << " at " << node_layer_name(model.node_layer[r.worst_node]) << " node " << r.worst_node;
     if (r.worst_value > 0) msg << " (speed " << r.worst_value << ")";
   }
-  msg << " with " << integrator_name(opt.integrator) << ", dt = " << opt.dt
-      << ". Try a smaller dt (e.g. --dt " << opt.dt / 4 << "), the implicit integrator (--integrator implicit-euler), "
+  msg << " with " << integrator_name(opt.integrator) << ", dt = " << opt.dt;
+  if (opt.dt_scale != 1) msg << " (sim.dt = " << opt.dt / opt.dt_scale << " times " << opt.dt_scale << " on the refined face)";
+  msg << ". Try a smaller dt (e.g. --dt " << opt.dt / opt.dt_scale / 4 << "), the implicit integrator (--integrator implicit-euler), "
       << "or a lower large-strain stiffness beta";
   return msg.str();
 }

@@ -188,6 +188,53 @@ TEST(Subdivision, RecordsEachNewVertexsEdgeThroughTheLocalityReorder) {
   EXPECT_EQ(made, fine.n_vertices() - n_input);
 }
 
+TEST(RefinedFace, StandsForTheSameTissueWith4xStifferSkinAndVolumeTermsPerLevelAndAQuarterOfTheStep) {
+  // docs/model.md, "Refined faces": the epidermis springs and the volume weights 4x per level, the
+  // per-node constants (mass, damping, springs across the layers) unchanged, dt a quarter per level
+  LatticeSpec in;
+  in.epidermis = {0.8, 1.2, 0.1, 0.5};
+  in.dermis.volume = 5.0;
+  const LatticeSpec two = refined_lattice_spec(in, 2);
+  EXPECT_DOUBLE_EQ(two.epidermis.alpha, 16 * 0.8);
+  EXPECT_DOUBLE_EQ(two.epidermis.beta, 16 * 1.2);
+  EXPECT_DOUBLE_EQ(two.epidermis.strain_knee, 0.1);  // a ratio of the rest length
+  EXPECT_DOUBLE_EQ(two.epidermis.volume, 16 * 0.5);
+  EXPECT_DOUBLE_EQ(two.dermis.volume, 16 * 5.0);
+  EXPECT_DOUBLE_EQ(two.subcutaneous.volume, 16 * in.subcutaneous.volume);
+  for (auto [a, b] : {std::pair{two.dermis, in.dermis}, {two.subcutaneous, in.subcutaneous}, {two.muscle, in.muscle}}) {
+    EXPECT_EQ(a.alpha, b.alpha);
+    EXPECT_EQ(a.beta, b.beta);
+  }
+  EXPECT_EQ(two.node_mass, in.node_mass);
+  EXPECT_EQ(two.damping, in.damping);
+  const LatticeSpec zero = refined_lattice_spec(in, 0);
+  EXPECT_EQ(zero.epidermis.alpha, in.epidermis.alpha);
+  EXPECT_EQ(zero.dermis.volume, in.dermis.volume);
+
+  World coarse, fine;
+  ASSERT_TRUE(load_world("face", {}, &coarse).ok);
+  ASSERT_TRUE(load_world("face", {"scene.refine=1"}, &fine).ok);
+  EXPECT_DOUBLE_EQ(fine.scene.sim.dt, coarse.scene.sim.dt / 4);
+  EXPECT_DOUBLE_EQ(fine.scene.sim.dt_scale, 0.25);
+  EXPECT_DOUBLE_EQ(coarse.scene.sim.dt_scale, 1.0);
+  auto stiffness = [](const FaceModel& m, SpringLayer layer) {
+    for (Index k = 0; k < m.n_springs; ++k)
+      if (m.spring_layer[k] == layer) return m.spring_alpha[k];
+    return Real(0);
+  };
+  EXPECT_DOUBLE_EQ(stiffness(fine.model, SpringLayer::epidermis), 4 * stiffness(coarse.model, SpringLayer::epidermis));
+  for (SpringLayer layer : {SpringLayer::dermis, SpringLayer::subcutaneous, SpringLayer::muscle})
+    EXPECT_DOUBLE_EQ(stiffness(fine.model, layer), stiffness(coarse.model, layer));
+  auto weight = [](const FaceModel& m, int nodes) {
+    for (const VolumeElement& e : m.volumes)
+      if (e.n_nodes == nodes) return e.stiffness;
+    return Real(0);
+  };
+  EXPECT_DOUBLE_EQ(weight(fine.model, 4), 4 * weight(coarse.model, 4));
+  EXPECT_DOUBLE_EQ(weight(fine.model, 6), 4 * weight(coarse.model, 6));
+  EXPECT_EQ(fine.model.node_mass[0], coarse.model.node_mass[0]);
+}
+
 TEST(RefinedFace, ItsLatticeIsASubdivisionOfTheInputsLattice) {
   // the refined face's fascia and bone nodes: the input lattice's under the input's vertices, the
   // midpoint of the two parents' under each new vertex; no column thinner than the input's

@@ -3,12 +3,14 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <random>
 
 #include "physface/app/session.h"
 #include "physface/io/muscle_io.h"
+#include "physface/sim/forces.h"
 
 namespace physface {
 namespace {
@@ -40,6 +42,21 @@ Displacement settle_with(const ControlRequest& r) {
   EXPECT_TRUE(res.summary.usable()) << res.summary.message;
   EXPECT_LT(first_inverted_element(face().model, res.state), 0);
   return {surface_positions(face().model, res.state) - face().model.surface.vertices};
+}
+
+// smallest V/V0 over a state's volume elements (below 0: one is inverted)
+Real smallest_volume_ratio(const FaceModel& m, const SimState& s) {
+  Real lowest = 1;
+  for (const VolumeElement& e : m.volumes) lowest = std::min(lowest, element_volume(e, s.x.data()) / e.rest_volume);
+  return lowest;
+}
+
+// RMS distance of a refined face's input vertices (ids kept) from the unrefined face's settled ones
+Real rms_from_unrefined(const FaceModel& fine, const SimState& s, const Displacement& coarse) {
+  Real sq = 0;
+  for (Index v = 0; v < face().model.n_surface; ++v)
+    sq += (s.x.col(v) - fine.node_rest.col(v) - coarse[v]).squaredNorm();
+  return std::sqrt(sq / face().model.n_surface);
 }
 
 ControlRequest au(int id, Real intensity = 1.0) {
@@ -157,38 +174,44 @@ TEST(Jaw, OpensTheRefinedFaceAsTheInputMeshAndKeepsEveryElementRightSideOut) {
   EXPECT_EQ(first_inverted_element(fine.model, res.state), -1);
 }
 
-TEST(Expressions, MoveTheRefinedFacesLandmarksAsOnTheInputMesh) {
-  // the drives pull toward eq. 6's targets, so a refined face (4x the vertices) makes the same
-  // expression: the landmarks within 0.15 cm of the unrefined face's (measured: at most 0.11 cm,
-  // on motions of 0.14-2.3 cm)
+TEST(Expressions, AllSixMoveTheRefinedFaceAsTheInputMeshWithNoElementNearlyFlat) {
+  // a refined face stands for the same tissue (docs/model.md, "Refined faces"): each expression
+  // settles with the input's 468 vertices within 0.065 cm RMS of the unrefined face's and no
+  // element below a quarter of its rest volume, and happiness and surprise with six landmarks
+  // within 0.15 cm (measured at refine 1: RMS 0.028-0.061 cm on motions of 0.58-2.3 cm, V/V0 >=
+  // 0.44, landmarks <= 0.11 cm (anger's inner brows 0.20); before the skin and volume terms
+  // followed the refinement: RMS 0.039-0.082 and V/V0 down to 0.11)
   World fine;
   ASSERT_TRUE(load_world("face", {"scene.refine=1"}, &fine).ok);
-  for (const char* name : {"happiness", "surprise"}) {
+  for (const char* name : {"happiness", "surprise", "sadness", "anger", "fear", "disgust"}) {
     SCOPED_TRACE(name);
     const auto coarse = settle_with(expression(name));
     SettleResult res;
     ASSERT_TRUE(settle(fine, expression(name), &res).ok);
-    ASSERT_TRUE(res.summary.usable()) << res.summary.message;
-    for (Index v : {kCornerR, kCornerL, kInnerBrowR, kUpperLip, kLowerLipInner, kChin}) {
-      const Vec3 d = res.state.x.col(v) - fine.model.node_rest.col(v);
-      EXPECT_LT((d - coarse[v]).norm(), 0.15) << v;
-    }
-    EXPECT_EQ(first_inverted_element(fine.model, res.state), -1);
+    ASSERT_EQ(res.summary.termination, Termination::converged) << res.summary.message;
+    if (std::string(name) == "happiness" || std::string(name) == "surprise")
+      for (Index v : {kCornerR, kCornerL, kInnerBrowR, kUpperLip, kLowerLipInner, kChin}) {
+        const Vec3 d = res.state.x.col(v) - fine.model.node_rest.col(v);
+        EXPECT_LT((d - coarse[v]).norm(), 0.15) << v;
+      }
+    EXPECT_LT(rms_from_unrefined(fine.model, res.state, coarse), 0.065);
+    EXPECT_GT(smallest_volume_ratio(fine.model, res.state), 0.25);
   }
 }
 
-TEST(Expressions, TheOtherFourAlsoSettleOnTheOnceRefinedFaceWithEveryElementRightSideOut) {
-  // docs/scenes.md: refine = 1 settles all six expressions (happiness and surprise above); from
-  // refine = 2 the thinner elements buckle, which is documented, not tested
+TEST(Expressions, SadnessSettlesOnTheTwiceRefinedFaceWithEveryElementRightSideOut) {
+  // refine 2 (27,264 elements; dt 0.02 / 16): before its skin and volume terms followed the
+  // refinement, sadness settled with an inverted element (and happiness and anger diverged).
+  // Measured now: V/V0 >= 0.37, 0.043 cm RMS from the unrefined face (refine 1: 0.034), ~3 minutes
   World fine;
-  ASSERT_TRUE(load_world("face", {"scene.refine=1"}, &fine).ok);
-  for (const char* name : {"sadness", "anger", "fear", "disgust"}) {
-    SCOPED_TRACE(name);
-    SettleResult res;
-    ASSERT_TRUE(settle(fine, expression(name), &res).ok);
-    EXPECT_EQ(res.summary.termination, Termination::converged) << res.summary.message;
-    EXPECT_EQ(first_inverted_element(fine.model, res.state), -1);
-  }
+  ASSERT_TRUE(load_world("face", {"scene.refine=2", "sim.threads=2"}, &fine).ok);
+  EXPECT_DOUBLE_EQ(fine.scene.sim.dt, 0.02 / 16);
+  const auto coarse = settle_with(expression("sadness"));
+  SettleResult res;
+  ASSERT_TRUE(settle(fine, expression("sadness"), &res).ok);
+  ASSERT_EQ(res.summary.termination, Termination::converged) << res.summary.message;
+  EXPECT_GT(smallest_volume_ratio(fine.model, res.state), 0.25);
+  EXPECT_LT(rms_from_unrefined(fine.model, res.state, coarse), 0.065);
 }
 
 TEST(Expressions, EachProducesItsPrototypesMotions) {

@@ -57,9 +57,10 @@ SimState start(const FaceModel& m, const MuscleRig* rig) {
   return s;
 }
 
-SimState run(const FaceModel& m, const MuscleRig* rig, int threads, int steps) {
+SimState run(const FaceModel& m, const MuscleRig* rig, int threads, int steps, Real dt = SimOptions{}.dt) {
   SimOptions opt;
   opt.threads = threads;
+  opt.dt = dt;
   SimState s = start(m, rig);
   SimScratch scr = make_scratch(m);
   for (int k = 0; k < steps; ++k) step(m, opt, s, scr);
@@ -172,8 +173,7 @@ TEST(Threads, FusedPartitionedRk2TracksAnRk2OnThePlainLoops) {
   const World& w = refined_face();
   const FaceModel& m = w.model;
   const SimState s0 = start(m, &w.rig);
-  SimOptions opt;
-  const Real h = opt.dt;
+  const Real h = w.scene.sim.dt;  // the refined face's step (a quarter of the scene's sim.dt)
   auto accel_plain = [&](const Matrix3X& x, const Matrix3X& v) {
     Matrix3X f = Matrix3X::Zero(3, m.n_nodes);
     add_spring_forces(m, x.data(), f.data());
@@ -193,7 +193,7 @@ TEST(Threads, FusedPartitionedRk2TracksAnRk2OnThePlainLoops) {
   }
   ASSERT_FALSE(m.has_gravity);  // (accel_plain leaves gravity out)
   for (int threads : {1, 2}) {
-    const SimState s = run(m, &w.rig, threads, 10);
+    const SimState s = run(m, &w.rig, threads, 10, h);
     EXPECT_LT((s.x - r.x).cwiseAbs().maxCoeff(), 1e-11 * m.size()) << threads;
     EXPECT_LT((s.v - r.v).cwiseAbs().maxCoeff(), 1e-9 * m.size()) << threads;
   }
@@ -201,9 +201,10 @@ TEST(Threads, FusedPartitionedRk2TracksAnRk2OnThePlainLoops) {
 
 TEST(Threads, OneAndTwoThreadsGiveBitIdenticalStatesOnTheRefinedFace) {
   const World& w = refined_face();
-  const SimState one = run(w.model, &w.rig, 1, 30);
-  const SimState two = run(w.model, &w.rig, 2, 30);
-  const SimState again = run(w.model, &w.rig, 2, 30);
+  const Real dt = w.scene.sim.dt;
+  const SimState one = run(w.model, &w.rig, 1, 30, dt);
+  const SimState two = run(w.model, &w.rig, 2, 30, dt);
+  const SimState again = run(w.model, &w.rig, 2, 30, dt);
   ASSERT_TRUE(one.x.allFinite());
   EXPECT_GT((one.x - start(w.model, &w.rig).x).norm(), 0);  // it moved
   EXPECT_TRUE(identical(one, two));
@@ -222,7 +223,7 @@ TEST(Threads, OneAndTwoThreadsGiveBitIdenticalStatesOnABigLattice) {
 
 TEST(Threads, ParallelStepsDoNotAllocate) {
   const World& w = refined_face();
-  SimOptions opt;
+  SimOptions opt = w.scene.sim;
   opt.threads = 2;
   SimState s = start(w.model, &w.rig);
   SimScratch scr = make_scratch(w.model);

@@ -255,6 +255,15 @@ struct LatticeSpec {
   bool is_valid(std::string* why) const;
 };
 
+/// The tissue constants of a lattice refined `levels` times by midpoint subdivision, so that it
+/// stands for the same tissue as the input's lattice (docs/model.md, "Refined faces"). Each level
+/// has 4x the nodes per area with the tissue depth unchanged; keeping every per-node quantity
+/// (mass, damping, drives, the springs that cross the layers) as it is, the energy per area of a
+/// strain field stays the input's only if the epidermis springs (along the surface, half as long)
+/// and the volume weights (elements of a quarter of the volume) are 4x stiffer per level. Without
+/// this, a refine-2 face's skin was 16x softer than its other layers and its elements inverted.
+LatticeSpec refined_lattice_spec(const LatticeSpec& input, int levels);
+
 /// Where a lattice's lower layers go under each surface vertex: its fascia and bone nodes
 /// (3 x n_vertices each) and the depth scale the dermis nodes of its triangles use (1 = nominal).
 struct LatticeColumns {
