@@ -230,6 +230,25 @@ std::string run_stability_map(const AccuracyOptions& opt) {
     }
   }
   csv.close();
+  // refined faces: their stiffer skin and volume terms (docs/model.md, "Refined faces") lower the
+  // explicit limit; they step at sim.dt / 4^refine, and this table shows the margin that leaves
+  std::ofstream rcsv(fs::path(opt.out_dir) / "stability_refined.csv");
+  rcsv << "refine,springs,largest_stable_dt_rk2,dt_used,margin\n";
+  const Real T = opt.quick ? 1.0 : 5.0;
+  md << "\n## Explicit limit of the refined faces (face, happiness switched on at t = 0, RK2 midpoint to t = " << fmt(T)
+     << ", bisection)\n\n| refine | springs | largest stable dt | dt used (sim.dt / 4^refine) | margin |\n"
+        "|---:|---:|---:|---:|---:|\n";
+  for (int level = 0; level <= (opt.quick ? 1 : 2); ++level) {
+    World w;
+    if (Status s = load_world("face", {"scene.refine=" + std::to_string(level)}, &w); !s) throw UsageError{s.message};
+    Controls c;
+    resolve_controls(w.rig, w.facs, scenario(w), &c);
+    const Real used = w.scene.sim.dt;
+    const Real limit = largest_stable_dt(w, c, Integrator::rk2_midpoint, T, used / 4, 8 * used, opt.quick ? 5 : 10);
+    rcsv << level << "," << w.model.n_springs << "," << limit << "," << used << "," << limit / used << "\n";
+    md << "| " << level << " | " << w.model.n_springs << " | " << fmt(limit) << " | " << fmt(used) << " | "
+       << fmt(limit / used) << "x |\n";
+  }
   std::ofstream(fs::path(opt.out_dir) / "stability.md") << md.str();
   return md.str();
 }

@@ -79,9 +79,20 @@ TEST(BenchSuites, AllQuickRunsEverySuiteInOneProcessAndWritesEveryFile) {
   const std::string dir = fresh_dir("all");
   const CliRun r = run("bench --suite all --quick --no-render --scenes lattice -o " + dir);
   ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* f : {"work_precision.csv", "stability.csv", "extreme.csv", "scaling.csv", "peers.csv", "precision.csv",
+  for (const char* f : {"work_precision.csv", "stability.csv", "stability_refined.csv", "extreme.csv", "scaling.csv", "peers.csv", "precision.csv",
                         "results.md", "results.json"})
     EXPECT_TRUE(fs::exists(dir + "/" + f)) << f;
+  // the refined faces step below their measured explicit limit (refine 0 and 1 in --quick)
+  std::ifstream refined(dir + "/stability_refined.csv");
+  std::string line;
+  std::getline(refined, line);  // header
+  int rows = 0;
+  while (std::getline(refined, line)) {
+    ++rows;
+    const double margin = std::stod(line.substr(line.rfind(',') + 1));
+    EXPECT_GT(margin, 1.2) << line;
+  }
+  EXPECT_EQ(rows, 2);
 }
 
 TEST(BenchSuites, UnknownSuiteIsAUsageErrorOnOneLine) {
