@@ -177,7 +177,7 @@ Runner add_equilibrium(CLI::App& app) {
     load_world_or_throw(*args, &w);
     print_warnings(w);
     SettleResult r;
-    if (Status s = settle(w, request, &r); !s) throw UsageError{s.message};
+    if (Status s = settle(w, request, &r, progress_every(10.0, std::cerr, w)); !s) throw UsageError{s.message};
     const auto& sum = r.summary;
     if (!sum.usable()) {
       std::cerr << "physface: " << sum.message << "\n";

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <ostream>
 
 #include "physface/io/mesh_io.h"
 #include "physface/io/muscle_io.h"
@@ -62,7 +63,7 @@ Status load_world(const std::string& scene_name, const std::vector<std::string>&
   return Status::success();
 }
 
-Status settle(const World& w, const ControlRequest& request, SettleResult* out) {
+Status settle(const World& w, const ControlRequest& request, SettleResult* out, const EquilibriumProgress& progress) {
   if (Status s = resolve_controls(w.rig, w.facs, request, &out->controls); !s) return s;
   out->state = make_rest_state(w.model);
   SimScratch scratch = make_scratch(w.model);
@@ -80,9 +81,25 @@ Status settle(const World& w, const ControlRequest& request, SettleResult* out) 
     step(w.model, opt, out->state, scratch);
   }
   apply_controls(w.model, w.rig, out->controls, out->state);
-  out->summary = run_to_equilibrium(w.model, opt, w.scene.equilibrium, w.scene.watchdog, out->state, scratch);
+  out->summary = run_to_equilibrium(w.model, opt, w.scene.equilibrium, w.scene.watchdog, out->state, scratch, progress);
   out->summary.steps += ramp_steps;
   return Status::success();
+}
+
+EquilibriumProgress progress_every(double seconds, std::ostream& out, const World& w) {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  auto last = start;
+  return [=, &out, &w](const SimState& s, const Residual& r) mutable {
+    const auto now = Clock::now();
+    if (std::chrono::duration<double>(now - last).count() < seconds) return;
+    last = now;
+    const EquilibriumOptions& eq = w.scene.equilibrium;
+    out << "physface: settling scene '" << w.scene.name << "': t = " << s.t << " (max_time " << eq.max_time
+        << "), largest speed " << r.max_speed << " (tol_speed " << eq.tol_speed << "), largest force " << r.max_force
+        << " (tol_force " << eq.tol_force << "), " << s.steps << " steps in "
+        << std::lround(std::chrono::duration<double>(now - start).count()) << " s" << std::endl;
+  };
 }
 
 Matrix3X surface_positions(const FaceModel& model, const SimState& state) {

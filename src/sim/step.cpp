@@ -355,13 +355,15 @@ Residual residual(const FaceModel& model, const SimState& s, SimScratch& scr) {
 }
 
 EquilibriumSummary run_to_equilibrium(const FaceModel& model, const SimOptions& opt, const EquilibriumOptions& eq,
-                                      const WatchdogOptions& limits, SimState& s, SimScratch& scr) {
+                                      const WatchdogOptions& limits, SimState& s, SimScratch& scr,
+                                      const EquilibriumProgress& progress) {
   EquilibriumSummary sum;
   const auto start = std::chrono::steady_clock::now();
   const std::int64_t steps0 = s.steps;
   const Real t0 = s.t;
   for (;;) {
     sum.final_residual = residual(model, s, scr);
+    if (progress) progress(s, sum.final_residual);
     if (sum.final_residual.max_speed <= eq.tol_speed && sum.final_residual.max_force <= eq.tol_force) {
       sum.termination = Termination::converged;
       break;

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include "physface/app/session.h"
 #include "physface/io/muscle_io.h"
@@ -212,6 +213,30 @@ TEST(Expressions, SadnessSettlesOnTheTwiceRefinedFaceWithEveryElementRightSideOu
   ASSERT_EQ(res.summary.termination, Termination::converged) << res.summary.message;
   EXPECT_GT(smallest_volume_ratio(fine.model, res.state), 0.25);
   EXPECT_LT(rms_from_unrefined(fine.model, res.state, coarse), 0.065);
+}
+
+TEST(Settle, ReportsProgressAfterEachCheckAndPrintsItWhenAsked) {
+  // long settles (refined faces take minutes) report their progress: the callback sees every
+  // check in order, the last one with the residual the summary ends on
+  std::vector<Real> times;
+  Residual last;
+  SettleResult res;
+  ASSERT_TRUE(settle(face(), expression("happiness"), &res, [&](const SimState& s, const Residual& r) {
+                times.push_back(s.t);
+                last = r;
+              }).ok);
+  ASSERT_TRUE(res.summary.usable());
+  ASSERT_GT(times.size(), 10u);
+  EXPECT_TRUE(std::is_sorted(times.begin(), times.end()));
+  EXPECT_DOUBLE_EQ(times.back(), res.state.t);
+  EXPECT_EQ(last.max_speed, res.summary.final_residual.max_speed);
+  // the printed form (every 0 s here; the commands print every 10 s)
+  std::ostringstream out;
+  ASSERT_TRUE(settle(face(), expression("happiness"), &res, progress_every(0.0, out, face())).ok);
+  const std::string text = out.str();
+  EXPECT_EQ(static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')), times.size()) << text.substr(0, 400);
+  EXPECT_NE(text.find("settling scene 'face': t = "), std::string::npos) << text.substr(0, 400);
+  EXPECT_NE(text.find("(tol_speed 0.002)"), std::string::npos) << text.substr(0, 400);
 }
 
 TEST(Expressions, EachProducesItsPrototypesMotions) {

@@ -1,6 +1,7 @@
 #pragma once
 // Everything a command needs to simulate one scene: the scene spec, the built model, the compiled
 // muscles and the FACS table. Built once per process.
+#include <iosfwd>
 #include <string>
 #include <vector>
 
@@ -31,7 +32,13 @@ struct SettleResult {
   SimState state;
   EquilibriumSummary summary;
 };
-Status settle(const World& world, const ControlRequest& request, SettleResult* result);
+Status settle(const World& world, const ControlRequest& request, SettleResult* result,
+              const EquilibriumProgress& progress = {});
+
+/// A progress report for long settles (refined faces take minutes): one line on `out` whenever
+/// `seconds` of wall time have passed since the last, with the simulated time, the residual
+/// against the tolerances and the steps so far.
+EquilibriumProgress progress_every(double seconds, std::ostream& out, const World& world);
 
 /// The epidermis positions of a state (3 x n_surface), in the input mesh's vertex order.
 Matrix3X surface_positions(const FaceModel& model, const SimState& state);

@@ -1,5 +1,6 @@
 #pragma once
 // One time step of eq. 4 with the chosen integrator, and the stability watchdog.
+#include <functional>
 #include <string>
 
 #include "physface/sim/sim_options.h"
@@ -50,9 +51,12 @@ struct EquilibriumSummary {
 
 /// Integrates until both tolerances hold (checked every check_every steps), max_time passes, or the
 /// watchdog stops it.
+/// Called after each equilibrium check with the state and its residual (progress reports).
+using EquilibriumProgress = std::function<void(const SimState&, const Residual&)>;
 EquilibriumSummary run_to_equilibrium(const FaceModel& model, const SimOptions& options,
                                       const EquilibriumOptions& eq, const WatchdogOptions& limits,
-                                      SimState& state, SimScratch& scratch);
+                                      SimState& state, SimScratch& scratch,
+                                      const EquilibriumProgress& progress = {});
 
 /// Integrates a fixed simulated duration (with watchdog checks); false with report if it diverged.
 bool run_for(const FaceModel& model, const SimOptions& options, const WatchdogOptions& limits, Real duration,
