@@ -49,10 +49,11 @@ struct EquilibriumSummary {
   bool usable() const { return termination == Termination::converged; }
 };
 
-/// Integrates until both tolerances hold (checked every check_every steps), max_time passes, or the
-/// watchdog stops it.
 /// Called after each equilibrium check with the state and its residual (progress reports).
 using EquilibriumProgress = std::function<void(const SimState&, const Residual&)>;
+
+/// Integrates until both tolerances hold (checked every check_every steps), max_time passes, or the
+/// watchdog stops it; `progress`, if set, after each check.
 EquilibriumSummary run_to_equilibrium(const FaceModel& model, const SimOptions& options,
                                       const EquilibriumOptions& eq, const WatchdogOptions& limits,
                                       SimState& state, SimScratch& scratch,
