@@ -1,5 +1,6 @@
 // physface animate: runs an animation script through the simulation at the scene's dt and writes
 // a frame every `frame_every` steps (video, PNG frames, and/or surface meshes).
+#include <cmath>
 #include <chrono>
 #include <filesystem>
 #include <iomanip>
@@ -72,13 +73,16 @@ Runner add_animate(CLI::App& app) {
     SimScratch scratch = make_scratch(m);
     Controls controls;
     const auto n_steps = static_cast<std::int64_t>(std::llround(timeline.duration / opt.dt));
+    // frame_every counts steps of the scene's sim.dt: a refined face, stepping at a fraction of it,
+    // takes that many more steps per frame, so a script gives the same frames at any refinement
+    const std::int64_t frame_every = timeline.frame_every * std::llround(1 / opt.dt_scale);
     int frames = 0;
     double sim_seconds = 0, draw_seconds = 0;
     for (std::int64_t k = 0; k <= n_steps; ++k) {
       // the controls follow the script at every step; the physics takes them from there
       if (Status s = resolve_controls(w.rig, w.facs, timeline.at(state.t), &controls); !s) throw UsageError{s.message};
       apply_controls(m, w.rig, controls, state);
-      if (k % timeline.frame_every == 0) {
+      if (k % frame_every == 0) {
         const WatchdogReport report = check_state(m, opt, w.scene.watchdog, state);
         if (!report.ok) {
           std::cerr << "physface: " << watchdog_message(m, opt, state, report) << " (frame " << frames << ")\n";

@@ -1,6 +1,7 @@
 // panel: the interactive control panel (T&W90 §5.2). A desktop window by default; --tui gives the
 // numbered terminal menu, --script FILE replays commands (in the window, or with --tui in the
 // terminal). The state machine is app/panel.h; the window is app/panel_gui.cpp.
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <iomanip>
@@ -109,7 +110,7 @@ Runner add_panel(CLI::App& app) {
   sub->add_flag("--tui", *tui, "numbered menu in the terminal instead of the window");
   sub->add_option("--script", *script, "run the commands in FILE ('-' = standard input); with --tui in the terminal");
   sub->add_option("-o,--output", *folder, "folder for saved stills and meshes (created if missing)")->capture_default_str();
-  sub->add_option("--steps-per-frame", *spf, "simulation steps between displayed frames (1..1000)")->capture_default_str();
+  sub->add_option("--steps-per-frame", *spf, "simulation steps of the scene's sim.dt between displayed frames (1..1000; a refined face takes 4^refine steps for each)")->capture_default_str();
   sub->add_option("--live-supersample", *live_ss, "anti-aliasing of the live view (1..4)")->capture_default_str();
   sub->add_option("--max-fps", *max_fps, "cap on displayed frames per second (0 = none)")->capture_default_str();
   sub->add_option("--quit-after", *quit_after, "quit by itself after this many seconds (0 = never)")->capture_default_str();
@@ -137,7 +138,9 @@ Runner add_panel(CLI::App& app) {
     load_world_or_throw(*args, &world);
     print_warnings(world);
     PanelOptions po;
-    po.steps_per_frame = *spf;
+    // steps of the scene's sim.dt: a refined face (sim.dt / 4^refine) takes 4^refine as many per
+    // frame, so the live view advances the same simulated time per frame at any refinement
+    po.steps_per_frame = *spf * static_cast<int>(std::lround(1 / world.scene.sim.dt_scale));
     po.view = view->view;
     po.defer_frames = gui;
     po.render_args = scene_options(*args, *view);

@@ -195,7 +195,8 @@ PanelReply Saver::run(const SaveJob& job) {
 
 ControlPanel::ControlPanel(const World& world, PanelOptions options)
     : world_(world), options_(std::move(options)) {
-  options_.steps_per_frame = std::clamp(options_.steps_per_frame, 1, 1000);
+  // (the CLI's 1..1000 steps of the scene's sim.dt, times 4^refine on a refined face)
+  options_.steps_per_frame = std::clamp(options_.steps_per_frame, 1, 1000 * 256);
   if (options_.folder.empty()) options_.folder = ".";
   Status s;
   camera_preset(options_.view, Vec3::Zero(), 1.0, &s);

@@ -459,6 +459,20 @@ TEST(PanelCli, ScriptedTerminalSessionEqualsRenderAndEquilibrium) {
   EXPECT_EQ(c.code, 0) << c.output;
 }
 
+TEST(PanelCli, ARefinedFaceTakesMoreStepsPerFrameForTheSameSimulatedTime) {
+  // --steps-per-frame counts steps of the scene's sim.dt; a refined face steps at sim.dt / 4^refine
+  const std::string dir = test_dir();
+  write_file(dir + "/two.txt", "frames 2\nhelp\nquit\n");
+  const CliRun coarse = run("panel --tui --script " + dir + "/two.txt -o " + dir);
+  const CliRun fine = run("panel --tui --script " + dir + "/two.txt --set scene.refine=1 -o " + dir);
+  ASSERT_EQ(coarse.code, 0) << coarse.output;
+  ASSERT_EQ(fine.code, 0) << fine.output;
+  EXPECT_NE(coarse.output.find("(5 steps each)"), std::string::npos) << coarse.output;
+  EXPECT_NE(fine.output.find("(20 steps each)"), std::string::npos) << fine.output;
+  EXPECT_NE(coarse.output.find("t = 0.20 (10 steps)"), std::string::npos) << coarse.output;
+  EXPECT_NE(fine.output.find("t = 0.20 (40 steps)"), std::string::npos) << fine.output;
+}
+
 TEST(PanelCli, ScriptErrorsAreReportedAndStrictFails) {
   const std::string dir = test_dir();
   write_file(dir + "/bad.txt", "muscle nope 0.5\njaw 99\nexpression glee\nquit\n");

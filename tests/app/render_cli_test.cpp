@@ -157,6 +157,11 @@ TEST(AnimateCli, WritesAFrameEveryNStepsAndMeshesWithoutGl) {
   ASSERT_EQ(m.code, 0) << m.output;
   EXPECT_TRUE(fs::exists(d + "/meshes/frame_000004.obj"));
   EXPECT_FALSE(fs::exists(d + "/meshes/frame_000000.png"));
+  // frame_every counts steps of the scene's sim.dt: the refined face (dt / 4) gives the same frames
+  const Out f = sh("animate --script " + d + "/s.toml --no-render --set scene.refine=1 -o " + d + "/fine");
+  ASSERT_EQ(f.code, 0) << f.output;
+  EXPECT_TRUE(fs::exists(d + "/fine/frame_000004.obj"));
+  EXPECT_FALSE(fs::exists(d + "/fine/frame_000005.obj"));
   std::ofstream(d + "/bad.toml") << "[script]\nduration = 1.0\n[[event]]\nmuscle = \"no_such\"\n";
   const Out b = sh("animate --script " + d + "/bad.toml -o " + d + "/x");
   EXPECT_EQ(b.code, 2);
