@@ -75,7 +75,7 @@ Runner add_animate(CLI::App& app) {
     const auto n_steps = static_cast<std::int64_t>(std::llround(timeline.duration / opt.dt));
     // frame_every counts steps of the scene's sim.dt: a refined face, stepping at a fraction of it,
     // takes that many more steps per frame, so a script gives the same frames at any refinement
-    const std::int64_t frame_every = timeline.frame_every * std::llround(1 / opt.dt_scale);
+    const std::int64_t frame_every = static_cast<std::int64_t>(timeline.frame_every) * opt.substeps;
     int frames = 0;
     double sim_seconds = 0, draw_seconds = 0;
     for (std::int64_t k = 0; k <= n_steps; ++k) {

@@ -1,7 +1,6 @@
 // panel: the interactive control panel (T&W90 §5.2). A desktop window by default; --tui gives the
 // numbered terminal menu, --script FILE replays commands (in the window, or with --tui in the
 // terminal). The state machine is app/panel.h; the window is app/panel_gui.cpp.
-#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <iomanip>
@@ -140,7 +139,7 @@ Runner add_panel(CLI::App& app) {
     PanelOptions po;
     // steps of the scene's sim.dt: a refined face (sim.dt / 4^refine) takes 4^refine as many per
     // frame, so the live view advances the same simulated time per frame at any refinement
-    po.steps_per_frame = *spf * static_cast<int>(std::lround(1 / world.scene.sim.dt_scale));
+    po.steps_per_frame = *spf * world.scene.sim.substeps;
     po.view = view->view;
     po.defer_frames = gui;
     po.render_args = scene_options(*args, *view);

@@ -151,7 +151,7 @@ Runner add_info(CLI::App& app) {
               << (m.has_jaw ? ", jaw: " + std::to_string(m.jaw_nodes.size()) + " bone nodes on the mandible" : std::string())
               << "\nintegrator " << integrator_name(w.scene.sim.integrator) << ", dt " << w.scene.sim.dt;
     if (w.scene.refine > 0) {
-      const Real k = 1 / w.scene.sim.dt_scale;
+      const int k = w.scene.sim.substeps;
       std::cout << " (sim.dt " << w.scene.sim.dt * k << " / " << k << ": refined " << w.scene.refine
                 << "x, its epidermis springs and volume weights " << k << "x the scene's; docs/model.md)";
     }

@@ -45,8 +45,8 @@ Status load_world(const std::string& scene_name, const std::vector<std::string>&
       if (Status s = build_face_model(sc.mesh_path, mesh, fine, w->model, w->warnings, &columns); !s) return s;
       // the stiffer skin and volume terms lower the explicit limit: measured on happiness (ramp +
       // 20 time units, bisection) 0.0355 / 0.0115 / 0.0031 at refine 0 / 1 / 2, so a quarter per level
-      w->scene.sim.dt_scale = std::pow(0.25, static_cast<Real>(sc.refine));
-      w->scene.sim.dt *= w->scene.sim.dt_scale;
+      w->scene.sim.substeps = 1 << (2 * sc.refine);
+      w->scene.sim.dt /= w->scene.sim.substeps;
       break;
     }
   }

@@ -337,8 +337,9 @@ std::string watchdog_message(const FaceModel& model, const SimOptions& opt, cons
     if (r.worst_value > 0) msg << " (speed " << r.worst_value << ")";
   }
   msg << " with " << integrator_name(opt.integrator) << ", dt = " << opt.dt;
-  if (opt.dt_scale != 1) msg << " (sim.dt = " << opt.dt / opt.dt_scale << " times " << opt.dt_scale << " on the refined face)";
-  msg << ". Try a smaller dt (e.g. --dt " << opt.dt / opt.dt_scale / 4 << "), the implicit integrator (--integrator implicit-euler), "
+  if (opt.substeps != 1)
+    msg << " (sim.dt = " << opt.dt * opt.substeps << " times " << 1.0 / opt.substeps << " on the refined face)";
+  msg << ". Try a smaller dt (e.g. --dt " << opt.dt * opt.substeps / 4 << "), the implicit integrator (--integrator implicit-euler), "
       << "or a lower large-strain stiffness beta";
   return msg.str();
 }

@@ -215,8 +215,8 @@ TEST(RefinedFace, StandsForTheSameTissueWith4xStifferSkinAndVolumeTermsPerLevelA
   ASSERT_TRUE(load_world("face", {}, &coarse).ok);
   ASSERT_TRUE(load_world("face", {"scene.refine=1"}, &fine).ok);
   EXPECT_DOUBLE_EQ(fine.scene.sim.dt, coarse.scene.sim.dt / 4);
-  EXPECT_DOUBLE_EQ(fine.scene.sim.dt_scale, 0.25);
-  EXPECT_DOUBLE_EQ(coarse.scene.sim.dt_scale, 1.0);
+  EXPECT_EQ(fine.scene.sim.substeps, 4);
+  EXPECT_EQ(coarse.scene.sim.substeps, 1);
   auto stiffness = [](const FaceModel& m, SpringLayer layer) {
     for (Index k = 0; k < m.n_springs; ++k)
       if (m.spring_layer[k] == layer) return m.spring_alpha[k];

@@ -156,7 +156,7 @@ TEST(Watchdog, FiresOnADtFarAboveTheStabilityLimitAndNamesARemedy) {
   EXPECT_NE(msg.find("'small'"), std::string::npos) << msg;
   EXPECT_NE(msg.find("--dt 0.25"), std::string::npos) << msg;
   // a refined face steps at a fraction of the scene's sim.dt: the remedy is quoted in the scene's units
-  opt.dt_scale = 0.25;
+  opt.substeps = 4;
   const std::string refined = watchdog_message(m, opt, s, report);
   EXPECT_NE(refined.find("sim.dt = 4 times 0.25"), std::string::npos) << refined;
   EXPECT_NE(refined.find("--dt 1)"), std::string::npos) << refined;

@@ -34,9 +34,9 @@ enum class LinearSolver { cg, ldlt };
 struct SimOptions {
   Integrator integrator = Integrator::rk2_midpoint;
   Real dt = 0.02;                  // paper: 0.02
-  // dt over the scene's sim.dt (1/4 per refinement level of a refined face): messages that
-  // suggest a --dt quote the scene's units
-  Real dt_scale = 1;
+  // steps per step of the scene's sim.dt (4^refine on a refined face, dt = sim.dt / substeps):
+  // frame counts and the --dt a message suggests are in the scene's steps
+  int substeps = 1;
   LinearSolver linear_solver = LinearSolver::cg;  // implicit Euler only
   Real cg_tolerance = 1e-8;
   int cg_max_iterations = 200;
