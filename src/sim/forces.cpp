@@ -349,6 +349,7 @@ ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std:
   L.n_nodes = m.n_nodes;
   L.n_springs = m.n_springs;
   L.n_volumes = static_cast<Index>(m.volumes.size());
+  L.prefetch_cells = m.n_nodes >= ForceLayout::kPrefetchMinNodes;
   const auto sink = static_cast<std::uint32_t>(4 * sink_node);
   auto off = [](Index node) { return static_cast<std::uint32_t>(4 * node); };
 
@@ -673,7 +674,7 @@ ForceBuffers make_force_buffers(const FaceModel& model) {
 // Kernels, one namespace per instruction set, all over the same layout. Each provides:
 //   springs<paper>(L, x4, f4)          the plain spring list into f4 (both ends)
 //   fans<paper>(L, x4, f4)             the fans of four springs around a shared node
-//   cell_kernel<paper, parts>, tet_kernel, prism_kernel   from forces_kernels_internal.h
+//   cell_kernel<paper, parts, prefetch>, tet_kernel, prism_kernel   from forces_kernels_internal.h
 //   copy_in(x, x4, n)                   xyz-interleaved positions -> AoS4 (sink node zeroed)
 //   drives(...)                         muscle drive springs into f4
 //   copy_out(f4, f, n, add)             AoS4 -> xyz-interleaved, assigned or added; clears f4[0, 4n)
@@ -1352,7 +1353,8 @@ struct Kernels {
   void (*fans_paper)(const ForceLayout&, const Real*, Real*);
   void (*runs_continuous)(const ForceLayout&, const Real*, Real*, Real*);
   void (*runs_paper)(const ForceLayout&, const Real*, Real*, Real*);
-  void (*cells[2][4])(const ForceLayout&, const Real*, Real*);  // [paper][parts: 1 springs, 2 volume, 3 both]
+  // [prefetch][paper][parts: 1 springs, 2 volume, 3 both]
+  void (*cells[2][2][4])(const ForceLayout&, const Real*, Real*);
   void (*tets)(const ForceLayout&, const Real*, Real*);
   void (*prisms)(const ForceLayout&, const Real*, Real*);
   void (*copy_in)(const Real*, Real*, Index);
@@ -1370,8 +1372,14 @@ struct Kernels {
 #define PHYSFACE_KERNEL_SET(ns, io)                                                                \
   {ns::springs<false>, ns::springs<true>, ns::fans<false>, ns::fans<true>, ns::run_kernel<false>,  \
    ns::run_kernel<true>,                                                                           \
-   {{nullptr, ns::cell_kernel<false, 1>, ns::cell_kernel<false, 2>, ns::cell_kernel<false, 3>},    \
-    {nullptr, ns::cell_kernel<true, 1>, ns::cell_kernel<true, 2>, ns::cell_kernel<true, 3>}},      \
+   {{{nullptr, ns::cell_kernel<false, 1, false>, ns::cell_kernel<false, 2, false>,                  \
+      ns::cell_kernel<false, 3, false>},                                                           \
+     {nullptr, ns::cell_kernel<true, 1, false>, ns::cell_kernel<true, 2, false>,                   \
+      ns::cell_kernel<true, 3, false>}},                                                           \
+    {{nullptr, ns::cell_kernel<false, 1, true>, ns::cell_kernel<false, 2, true>,                    \
+      ns::cell_kernel<false, 3, true>},                                                            \
+     {nullptr, ns::cell_kernel<true, 1, true>, ns::cell_kernel<true, 2, true>,                     \
+      ns::cell_kernel<true, 3, true>}}},                                                           \
    ns::tet_kernel, ns::prism_kernel, io::copy_in, io::drives, io::copy_out, io::accel_out, io::rk2_first,      \
    io::rk2_second}
 constexpr Kernels kKernels[3] = {PHYSFACE_KERNEL_SET(k_scalar, k_scalar), PHYSFACE_KERNEL_SET(k_avx2, k_avx2),
@@ -1412,7 +1420,7 @@ void clear_sinks(const FaceModel& m, Real* f4) {
 void run_layout(const Kernels& k, const ForceLayout& L, SpringLaw law, int parts, const Real* x4, Real* f4,
                 Real* run_soa) {
   const bool paper = law == SpringLaw::paper;
-  if (L.cell_slots > 0) k.cells[paper][parts](L, x4, f4);
+  if (L.cell_slots > 0) k.cells[L.prefetch_cells][paper][parts](L, x4, f4);
   if (parts & 1) {
     if (!L.runs.empty()) (paper ? k.runs_paper : k.runs_continuous)(L, x4, f4, run_soa);
     if (L.fan_slots > 0) (paper ? k.fans_paper : k.fans_continuous)(L, x4, f4);

@@ -145,7 +145,9 @@ PHYSFACE_KERNEL_INLINE void cell_spring(const ForceLayout& L, const Real* __rest
 // instead of up to 40 times. Node a's force is minus the sum of the others
 // (springs and volume terms are translation invariant). The order below keeps few packs live
 // (b and c are scattered as soon as they are complete). Parts: 1 springs, 2 volume terms, 3 both.
-template <bool Paper, int Parts>
+// (Prefetch: the next pack's seven nodes' lines in x4 and f4 are requested first, see
+// ForceLayout::prefetch_cells; it changes no result.)
+template <bool Paper, int Parts, bool Prefetch>
 inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) {
   constexpr bool kSprings = (Parts & 1) != 0, kVolume = (Parts & 2) != 0;
   constexpr Index B = ForceLayout::kBlock, R = ForceLayout::kCellRows;
@@ -154,6 +156,17 @@ inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* _
     // one block of B cells: node slot s at o + s B, parameter row r at q + r B
     const std::uint32_t* o = L.cell_o.data() + e / B * 7 * B + e % B;
     const Real* q = L.cell_param.data() + e / B * R * B + e % B;
+    if constexpr (Prefetch) {
+      if (e + W < L.cell_slots) {
+        const Index n = e + W;
+        const std::uint32_t* on = L.cell_o.data() + n / B * 7 * B + n % B;
+        for (int s = 0; s < 7; ++s)
+          for (int k = 0; k < W; ++k) {
+            _mm_prefetch(reinterpret_cast<const char*>(x4 + on[s * B + k]), _MM_HINT_T0);
+            _mm_prefetch(reinterpret_cast<const char*>(f4 + on[s * B + k]), _MM_HINT_T0);
+          }
+      }
+    }
     const std::uint32_t *oa = o, *ob = o + B, *oc = o + 2 * B, *od = o + 3 * B;
     const std::uint32_t *o4 = o + 4 * B, *o5 = o + 5 * B, *o6 = o + 6 * B;
     const Nodes base = load_nodes(x4, oa);

@@ -221,6 +221,36 @@ TEST(Threads, OneAndTwoThreadsGiveBitIdenticalStatesOnABigLattice) {
   EXPECT_TRUE(identical(two, run(m, nullptr, 2, 40)));
 }
 
+// the same model with the cell kernel's prefetching switched on everywhere
+FaceModel with_cell_prefetch(FaceModel m) {
+  m.force_layout.prefetch_cells = true;
+  for (ForceLayout& part : m.force_layout.parts) part.prefetch_cells = true;
+  return m;
+}
+
+TEST(Prefetch, IsOnForModelsBeyondTheL2AndChangesNoBitOnOneOrTwoThreads) {
+  const World& w = refined_face();
+  EXPECT_LT(w.model.n_nodes, ForceLayout::kPrefetchMinNodes);
+  EXPECT_FALSE(w.model.force_layout.prefetch_cells);
+  for (const ForceLayout& part : w.model.force_layout.parts) EXPECT_FALSE(part.prefetch_cells);
+  const FaceModel big = test::spring_box(41, 41, 40);  // 67,240 nodes
+  ASSERT_GE(big.n_nodes, ForceLayout::kPrefetchMinNodes);
+  ASSERT_FALSE(big.force_layout.parts.empty());
+  for (const ForceLayout& part : big.force_layout.parts) EXPECT_TRUE(part.prefetch_cells);
+  // the partitioned face (cells in both halves and the cut) on one and two threads
+  const FaceModel fetched = with_cell_prefetch(w.model);
+  const Real dt = w.scene.sim.dt;
+  const SimState plain = run(w.model, &w.rig, 1, 20, dt);
+  EXPECT_TRUE(identical(plain, run(fetched, &w.rig, 1, 20, dt)));
+  EXPECT_TRUE(identical(plain, run(fetched, &w.rig, 2, 20, dt)));
+  // and the default face's single layout
+  World small;
+  ASSERT_TRUE(load_world("face", {}, &small).ok);
+  ASSERT_TRUE(small.model.force_layout.parts.empty());
+  ASSERT_GT(small.model.force_layout.cell_slots, 0);
+  EXPECT_TRUE(identical(run(small.model, &small.rig, 1, 20), run(with_cell_prefetch(small.model), &small.rig, 1, 20)));
+}
+
 TEST(Threads, ParallelStepsDoNotAllocate) {
   const World& w = refined_face();
   SimOptions opt = w.scene.sim;
