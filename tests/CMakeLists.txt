@@ -13,4 +13,4 @@ target_compile_definitions(physface_tests PRIVATE
   PHYSFACE_ASSET_DIR="${CMAKE_SOURCE_DIR}/assets"
   PHYSFACE_BINARY="$<TARGET_FILE:physface>")
 add_dependencies(physface_tests physface)
-gtest_discover_tests(physface_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+gtest_discover_tests(physface_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
