@@ -39,9 +39,9 @@ int chosen_cpu() {
 }
 }  // namespace
 
-OneCpu::OneCpu() {
-  const int cpu = chosen_cpu();
-  if (cpu < 0 || sched_getaffinity(0, sizeof(saved_), &saved_) != 0) return;
+OneCpu::OneCpu() : OneCpu(chosen_cpu()) {}
+OneCpu::OneCpu(int cpu) {
+  if (cpu < 0 || sched_getaffinity(0, sizeof(saved_), &saved_) != 0 || !CPU_ISSET(cpu, &saved_)) return;
   cpu_set_t one;
   CPU_ZERO(&one);
   CPU_SET(cpu, &one);
@@ -51,6 +51,15 @@ OneCpu::~OneCpu() {
   if (pinned_) sched_setaffinity(0, sizeof(saved_), &saved_);
 }
 int OneCpu::cpu() { return chosen_cpu(); }
+std::vector<int> OneCpu::available(int limit) {
+  chosen_cpu();  // the helper thread exists before anything is pinned
+  std::vector<int> cpus;
+  cpu_set_t mask;
+  if (sched_getaffinity(0, sizeof(mask), &mask) != 0) return cpus;
+  for (int c = 0; c < CPU_SETSIZE && static_cast<int>(cpus.size()) < limit; ++c)
+    if (CPU_ISSET(c, &mask)) cpus.push_back(c);
+  return cpus;
+}
 
 namespace {
 
@@ -122,15 +131,17 @@ PhysfaceRun run_physface(const FaceModel& m, SimOptions opt, const Matrix3X& x0,
 }
 
 // the machine's load and the OpenMP wait policy, stated beside every table (the machine is shared)
-std::string conditions() {
+std::string conditions(bool pinned_to_one_cpu = true) {
   double load[3] = {0, 0, 0};
   getloadavg(load, 3);
   const char* policy = std::getenv("OMP_WAIT_POLICY");
   std::ostringstream o;
   o << "Load average at the start: " << fixed(load[0], 2) << ", " << fixed(load[1], 2) << ", " << fixed(load[2], 2)
     << " on " << std::thread::hardware_concurrency() << " hardware threads; OMP_WAIT_POLICY "
-    << (policy ? policy : "unset (libgomp default: spin, then sleep)") << "; best of 3 runs per figure; one-thread "
-    << "rates pinned to CPU " << OneCpu::cpu() << " (both sides of every one-thread ratio on the same CPU).";
+    << (policy ? policy : "unset (libgomp default: spin, then sleep)") << "; best of 3 runs per figure";
+  if (pinned_to_one_cpu)
+    o << "; one-thread rates pinned to CPU " << OneCpu::cpu() << " (both sides of every one-thread ratio on the same CPU)";
+  o << ".";
   return o.str();
 }
 
@@ -143,11 +154,14 @@ bool bit_identical(const SimState& a, const SimState& b) {
 
 std::string run_scaling(const SpeedOptions& opt) {
   std::ofstream csv(fs::path(opt.out_dir) / "scaling.csv");
-  csv << "refine,nodes,springs,volume_elements,drives,threads,rk2_steps_per_s,ns_per_spring,speedup,bit_identical\n";
+  csv << "refine,nodes,springs,volume_elements,drives,threads,cpu,rk2_steps_per_s,ns_per_spring,speedup,bit_identical\n";
   std::ostringstream md;
   md << "## Scaling (default face refined by midpoint subdivision; RK2 midpoint, dt = 0.02 / 4^refine (the refined "
         "faces' step, docs/model.md), volume terms and muscle drives on)\n\n"
-     << conditions() << "\n\n"
+     << conditions(false) << "\n\n"
+     << "One thread runs on each CPU in turn (pinned): this VM's vCPUs differ in speed from minute to minute, so "
+        "the two-thread speed-up is against the faster of them at that moment (the conservative figure), and the "
+        "linear-cost ratio uses the faster too.\n\n"
      << "| refine | nodes | springs | volume elements | threads | RK2 steps/s | ns per spring evaluation | "
         "speed-up | 1 vs 2 threads |\n|---:|---:|---:|---:|---:|---:|---:|---:|---|\n";
   const double min_seconds = opt.quick ? 0.1 : 1.0;
@@ -158,28 +172,42 @@ std::string run_scaling(const SpeedOptions& opt) {
     if (Status s = load_world("face", {"scene.refine=" + std::to_string(r)}, &w); !s) throw UsageError{s.message};
     const FaceModel& m = w.model;
     const Matrix3X x0 = displaced(m, 0.01);
-    PhysfaceRun one;
-    {
-      OneCpu pin;
-      one = run_physface(m, w.scene.sim, x0, 1, min_seconds, check_steps);
+    // one thread on each CPU (-1: unpinned, where pinning is not possible), then two threads
+    std::vector<int> cpus = OneCpu::available(2);
+    if (cpus.empty()) cpus.push_back(-1);
+    std::vector<PhysfaceRun> ones;
+    for (int cpu : cpus) {
+      OneCpu pin(cpu);
+      ones.push_back(run_physface(m, w.scene.sim, x0, 1, min_seconds, check_steps));
     }
+    std::size_t fastest = 0;
+    for (std::size_t c = 1; c < ones.size(); ++c)
+      if (ones[c].steps_per_s > ones[fastest].steps_per_s) fastest = c;
+    const PhysfaceRun& one = ones[fastest];
     const PhysfaceRun two = run_physface(m, w.scene.sim, x0, 2, min_seconds, check_steps);
-    const bool same = bit_identical(one.after, two.after);
+    bool same = true;
+    for (const PhysfaceRun& o : ones) same = same && bit_identical(o.after, two.after);
     const bool parallel = !m.force_layout.parts.empty();
-    for (const PhysfaceRun* run : {static_cast<const PhysfaceRun*>(&one), &two}) {
-      const int threads = run == &one ? 1 : 2;
-      const double ns = ns_per_spring(run->steps_per_s, m.n_springs);
-      if (threads == 1) ns_min = std::min(ns_min, ns), ns_max = std::max(ns_max, ns);
-      const double speedup = run->steps_per_s / one.steps_per_s;
+    const double ns_one = ns_per_spring(one.steps_per_s, m.n_springs);
+    ns_min = std::min(ns_min, ns_one), ns_max = std::max(ns_max, ns_one);
+    for (std::size_t k = 0; k <= ones.size(); ++k) {
+      const bool is_two = k == ones.size();
+      const PhysfaceRun& run = is_two ? two : ones[k];
+      const int threads = is_two ? 2 : 1, cpu = is_two ? -1 : cpus[k];
+      const double ns = ns_per_spring(run.steps_per_s, m.n_springs);
+      const double speedup = run.steps_per_s / one.steps_per_s;
       csv << r << "," << m.n_nodes << "," << m.n_springs << "," << m.volumes.size() << "," << m.drives.size() << ","
-          << threads << "," << run->steps_per_s << "," << ns << "," << speedup << "," << (same ? 1 : 0) << "\n";
+          << threads << "," << cpu << "," << run.steps_per_s << "," << ns << "," << speedup << "," << (same ? 1 : 0)
+          << "\n";
       md << "| " << r << " | " << m.n_nodes << " | " << m.n_springs << " | " << m.volumes.size() << " | " << threads
-         << (threads == 2 && !parallel ? " (below threshold: 1 used)" : "") << " | " << fixed(run->steps_per_s, 0) << " | "
-         << fixed(ns, 2) << " | " << fixed(speedup, 2) << "x | " << (threads == 1 ? "" : same ? "bit-identical" : "DIFFERENT")
-         << " |\n";
+         << (is_two ? std::string(parallel ? "" : " (below threshold: 1 used)")
+                    : " (" + (cpu >= 0 ? "CPU " + std::to_string(cpu) : std::string("unpinned")) +
+                          (ones.size() > 1 && k == fastest ? ", faster)" : ")"))
+         << " | " << fixed(run.steps_per_s, 0) << " | " << fixed(ns, 2) << " | " << fixed(speedup, 2) << "x | "
+         << (is_two ? (same ? "bit-identical" : "DIFFERENT") : "") << " |\n";
     }
     std::cout << "scaling: refine " << r << ", " << m.n_springs << " springs: " << fixed(one.steps_per_s, 0) << " / "
-              << fixed(two.steps_per_s, 0) << " RK2 steps/s on 1 / 2 threads\n"
+              << fixed(two.steps_per_s, 0) << " RK2 steps/s on 1 (the faster CPU) / 2 threads\n"
               << std::flush;
   }
   md << "\nns per spring evaluation on one thread, largest / smallest over the sizes: " << fixed(ns_max / ns_min, 2)

@@ -4,6 +4,7 @@
 #include <sched.h>
 
 #include <string>
+#include <vector>
 
 namespace physface {
 
@@ -15,11 +16,15 @@ namespace physface {
 class OneCpu {
  public:
   OneCpu();
+  /// Pins to `cpu` instead (nothing is pinned if it is not in the thread's affinity mask).
+  explicit OneCpu(int cpu);
   ~OneCpu();
   OneCpu(const OneCpu&) = delete;
   OneCpu& operator=(const OneCpu&) = delete;
   /// The CPU, or -1 where pinning failed (then nothing is pinned).
   static int cpu();
+  /// The CPUs this process may run on, in order (at most `limit`).
+  static std::vector<int> available(int limit);
 
  private:
   cpu_set_t saved_;
@@ -33,7 +38,8 @@ struct SpeedOptions {
 };
 
 /// The default face refined 0..max_refine times (midpoint subdivision): RK2 steps/s and ns per
-/// spring evaluation on 1 and 2 threads, 1-vs-2-thread bit-identity; writes scaling.csv/.md.
+/// spring evaluation on one thread pinned to each CPU in turn and on 2 threads (the speed-up
+/// against the faster CPU), 1-vs-2-thread bit-identity; writes scaling.csv/.md.
 std::string run_scaling(const SpeedOptions& options);
 
 /// Box lattices (hexahedra with face cross-struts, bottom layer fixed) of ~6,500 and ~100,000

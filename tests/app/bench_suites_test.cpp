@@ -2,6 +2,8 @@
 // threshold (the figures belong in docs/benchmarks.md, measured by the bench itself).
 #include <gtest/gtest.h>
 
+#include <thread>
+
 #include "support/cli.h"
 
 #include <algorithm>
@@ -44,8 +46,15 @@ TEST(BenchSuites, ScalingQuickWritesItsTableForEverySizeAndBothThreadCounts) {
   ASSERT_EQ(r.code, 0) << r.output;
   ASSERT_TRUE(fs::exists(dir + "/scaling.csv"));
   ASSERT_TRUE(fs::exists(dir + "/scaling.md"));
-  EXPECT_EQ(csv_rows(dir + "/scaling.csv"), 3 * 2);  // refine 0..2, 1 and 2 threads
+  // refine 0..2: one thread on each CPU (this machine has two), then two threads
+  const bool two_cpus = std::thread::hardware_concurrency() >= 2;
+  EXPECT_EQ(csv_rows(dir + "/scaling.csv"), 3 * (two_cpus ? 3 : 2));
   const std::string md = read(dir + "/scaling.md");
+  EXPECT_NE(md.find("| 1 (CPU 0"), std::string::npos) << md;
+  if (two_cpus) {
+    EXPECT_NE(md.find("| 1 (CPU 1"), std::string::npos) << md;
+    EXPECT_NE(md.find(", faster) |"), std::string::npos) << md;
+  }
   EXPECT_NE(md.find("ns per spring evaluation"), std::string::npos);
   EXPECT_NE(md.find("bit-identical"), std::string::npos) << md;
   EXPECT_EQ(md.find("DIFFERENT"), std::string::npos) << md;
