@@ -278,10 +278,23 @@ std::string run_peers(const SpeedOptions& opt) {
       std::cout << "peers: " << bullet_description() << "\n";
     }
     pin.reset();
+    // one thread on the other CPU too: the two-thread speed-up is stated against the faster one
+    // (the vCPUs' speeds differ from minute to minute; the peers' ratios stay on the pinned CPU)
+    double fastest_one = one.steps_per_s;
+    std::vector<Row> others;
+    for (int cpu : OneCpu::available(2)) {
+      if (cpu == OneCpu::cpu()) continue;
+      OneCpu other(cpu);
+      const PhysfaceRun o = run_physface(m, w.scene.sim, x0, 1, min_seconds, check);
+      fastest_one = std::max(fastest_one, o.steps_per_s);
+      others.push_back({"physface rk2, 1 thread on CPU " + std::to_string(cpu) + " (the other CPU)", o.steps_per_s});
+    }
     const PhysfaceRun two = run_physface(m, w.scene.sim, x0, 2, min_seconds, check);
-    rows.insert(rows.begin() + 1,
+    rows.insert(rows.begin() + 1, others.begin(), others.end());
+    rows.insert(rows.begin() + 1 + static_cast<std::ptrdiff_t>(others.size()),
                 {std::string("physface rk2, 2 threads") + (m.force_layout.parts.empty() ? " (below threshold: 1 used)" : "") +
-                     (bit_identical(one.after, two.after) ? "" : " DIFFERENT RESULT"),
+                     (bit_identical(one.after, two.after) ? "" : " DIFFERENT RESULT") + ": " +
+                     fixed(two.steps_per_s / fastest_one, 2) + "x the faster CPU's one thread",
                  two.steps_per_s});
     for (const Row& r : rows) {
       const double ns = ns_per_spring(r.rate, m.n_springs);

@@ -71,6 +71,11 @@ TEST(BenchSuites, PeersQuickWritesTheBaselinesAndFloatVsDouble) {
   EXPECT_NE(md.find("float"), std::string::npos) << md;
   EXPECT_EQ(md.find("non-finite"), std::string::npos) << md;
   EXPECT_EQ(csv_rows(dir + "/precision.csv"), 2 * 2);  // two lattices, float and double
+  // two threads against the faster CPU's one thread (each CPU measured alone)
+  EXPECT_NE(md.find("x the faster CPU's one thread"), std::string::npos) << md;
+  if (std::thread::hardware_concurrency() >= 2) {
+    EXPECT_NE(md.find("(the other CPU)"), std::string::npos) << md;
+  }
 }
 
 TEST(BenchSuites, ExtremeQuickTabulatesEveryCaseWithoutNaN) {
