@@ -130,6 +130,26 @@ PhysfaceRun run_physface(const FaceModel& m, SimOptions opt, const Matrix3X& x0,
   return out;
 }
 
+// one-thread runs pinned to each CPU in turn (at most two), leaving out `skip`; where no CPU can be
+// listed, one unpinned run (cpu -1) if `unpinned_fallback`
+struct CpuRun {
+  int cpu;
+  PhysfaceRun run;
+};
+std::vector<CpuRun> one_thread_on_each_cpu(const FaceModel& m, const SimOptions& sim, const Matrix3X& x0,
+                                           double min_seconds, int check_steps, int skip = -1,
+                                           bool unpinned_fallback = true) {
+  std::vector<int> cpus = OneCpu::available(2);
+  if (cpus.empty() && unpinned_fallback) cpus.push_back(-1);
+  std::vector<CpuRun> runs;
+  for (int cpu : cpus) {
+    if (cpu == skip) continue;
+    OneCpu pin(cpu);
+    runs.push_back({cpu, run_physface(m, sim, x0, 1, min_seconds, check_steps)});
+  }
+  return runs;
+}
+
 // the machine's load and the OpenMP wait policy, stated beside every table (the machine is shared)
 std::string conditions(bool pinned_to_one_cpu = true) {
   double load[3] = {0, 0, 0};
@@ -172,28 +192,22 @@ std::string run_scaling(const SpeedOptions& opt) {
     if (Status s = load_world("face", {"scene.refine=" + std::to_string(r)}, &w); !s) throw UsageError{s.message};
     const FaceModel& m = w.model;
     const Matrix3X x0 = displaced(m, 0.01);
-    // one thread on each CPU (-1: unpinned, where pinning is not possible), then two threads
-    std::vector<int> cpus = OneCpu::available(2);
-    if (cpus.empty()) cpus.push_back(-1);
-    std::vector<PhysfaceRun> ones;
-    for (int cpu : cpus) {
-      OneCpu pin(cpu);
-      ones.push_back(run_physface(m, w.scene.sim, x0, 1, min_seconds, check_steps));
-    }
+    // one thread on each CPU, then two threads
+    const std::vector<CpuRun> ones = one_thread_on_each_cpu(m, w.scene.sim, x0, min_seconds, check_steps);
     std::size_t fastest = 0;
     for (std::size_t c = 1; c < ones.size(); ++c)
-      if (ones[c].steps_per_s > ones[fastest].steps_per_s) fastest = c;
-    const PhysfaceRun& one = ones[fastest];
+      if (ones[c].run.steps_per_s > ones[fastest].run.steps_per_s) fastest = c;
+    const PhysfaceRun& one = ones[fastest].run;
     const PhysfaceRun two = run_physface(m, w.scene.sim, x0, 2, min_seconds, check_steps);
     bool same = true;
-    for (const PhysfaceRun& o : ones) same = same && bit_identical(o.after, two.after);
+    for (const CpuRun& o : ones) same = same && bit_identical(o.run.after, two.after);
     const bool parallel = !m.force_layout.parts.empty();
     const double ns_one = ns_per_spring(one.steps_per_s, m.n_springs);
     ns_min = std::min(ns_min, ns_one), ns_max = std::max(ns_max, ns_one);
     for (std::size_t k = 0; k <= ones.size(); ++k) {
       const bool is_two = k == ones.size();
-      const PhysfaceRun& run = is_two ? two : ones[k];
-      const int threads = is_two ? 2 : 1, cpu = is_two ? -1 : cpus[k];
+      const PhysfaceRun& run = is_two ? two : ones[k].run;
+      const int threads = is_two ? 2 : 1, cpu = is_two ? -1 : ones[k].cpu;
       const double ns = ns_per_spring(run.steps_per_s, m.n_springs);
       const double speedup = run.steps_per_s / one.steps_per_s;
       csv << r << "," << m.n_nodes << "," << m.n_springs << "," << m.volumes.size() << "," << m.drives.size() << ","
@@ -282,12 +296,9 @@ std::string run_peers(const SpeedOptions& opt) {
     // (the vCPUs' speeds differ from minute to minute; the peers' ratios stay on the pinned CPU)
     double fastest_one = one.steps_per_s;
     std::vector<Row> others;
-    for (int cpu : OneCpu::available(2)) {
-      if (cpu == OneCpu::cpu()) continue;
-      OneCpu other(cpu);
-      const PhysfaceRun o = run_physface(m, w.scene.sim, x0, 1, min_seconds, check);
-      fastest_one = std::max(fastest_one, o.steps_per_s);
-      others.push_back({"physface rk2, 1 thread on CPU " + std::to_string(cpu) + " (the other CPU)", o.steps_per_s});
+    for (const CpuRun& o : one_thread_on_each_cpu(m, w.scene.sim, x0, min_seconds, check, OneCpu::cpu(), false)) {
+      fastest_one = std::max(fastest_one, o.run.steps_per_s);
+      others.push_back({"physface rk2, 1 thread on CPU " + std::to_string(o.cpu) + " (the other CPU)", o.run.steps_per_s});
     }
     const PhysfaceRun two = run_physface(m, w.scene.sim, x0, 2, min_seconds, check);
     rows.insert(rows.begin() + 1, others.begin(), others.end());

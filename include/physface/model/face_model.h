@@ -110,8 +110,8 @@ struct ForceLayout {
   // node each) are far beyond the 1 MB L2, have the cell kernel prefetch the next pack's node
   // lines in both buffers while it computes this one: the gathers and scatter-adds otherwise
   // wait on the L3 or memory (measured on the face refined 3x, 137,370 nodes: steps 1.2-1.7x
-  // faster on one thread, 1.35-1.4x on two; no gain at 34,602 nodes, and 8% slower on the default
-  // face, where everything is in the L2)
+  // faster on one thread, 1.35-1.4x on two; no gain at 34,602 nodes, and 8-20% slower on the
+  // default face, where everything is in the L2)
   static constexpr Index kPrefetchMinNodes = 65536;
   bool prefetch_cells = false;
   AlignedVector<std::uint32_t> cell_o;
