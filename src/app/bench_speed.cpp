@@ -187,6 +187,9 @@ std::string run_scaling(const SpeedOptions& opt) {
   const double min_seconds = opt.quick ? 0.1 : 1.0;
   const int check_steps = opt.quick ? 3 : 10;
   double ns_min = 1e30, ns_max = 0;
+  // two threads against the sum of both CPUs' one-thread rates: the most any split of the work
+  // could reach on this host, whose vCPUs differ in speed (an upper bound: the runs alone share no cache)
+  std::ostringstream sums;
   for (int r = 0; r <= opt.max_refine; ++r) {
     World w;
     if (Status s = load_world("face", {"scene.refine=" + std::to_string(r)}, &w); !s) throw UsageError{s.message};
@@ -220,6 +223,13 @@ std::string run_scaling(const SpeedOptions& opt) {
          << " | " << fixed(run.steps_per_s, 0) << " | " << fixed(ns, 2) << " | " << fixed(speedup, 2) << "x | "
          << (is_two ? (same ? "bit-identical" : "DIFFERENT") : "") << " |\n";
     }
+    if (parallel && ones.size() > 1) {
+      double sum = 0;
+      for (const CpuRun& o : ones) sum += o.run.steps_per_s;
+      sums << "- refine " << r << " (" << m.n_springs << " springs): two threads " << fixed(two.steps_per_s / one.steps_per_s, 2)
+           << "x the faster CPU's one thread, " << fixed(two.steps_per_s / sum, 2)
+           << " of the two CPUs' one-thread rates summed (" << fixed(sum, 0) << " steps/s)\n";
+    }
     std::cout << "scaling: refine " << r << ", " << m.n_springs << " springs: " << fixed(one.steps_per_s, 0) << " / "
               << fixed(two.steps_per_s, 0) << " RK2 steps/s on 1 (the faster CPU) / 2 threads\n"
               << std::flush;
@@ -227,6 +237,10 @@ std::string run_scaling(const SpeedOptions& opt) {
   md << "\nns per spring evaluation on one thread, largest / smallest over the sizes: " << fixed(ns_max / ns_min, 2)
      << " (1.00 = perfectly linear cost). Models with at least " << ForceLayout::kParallelMinSprings
      << " springs use the two-part parallel layout (on one thread too).\n\n";
+  if (!sums.str().empty())
+    md << "Two threads against the sum of the two CPUs' one-thread rates (the most a split of the work could reach "
+          "with both vCPUs at their speeds alone; an upper bound, since alone a thread has the caches to itself):\n\n"
+       << sums.str() << "\n";
   std::ofstream(fs::path(opt.out_dir) / "scaling.md") << md.str();
   return md.str();
 }
@@ -294,10 +308,11 @@ std::string run_peers(const SpeedOptions& opt) {
     pin.reset();
     // one thread on the other CPU too: the two-thread speed-up is stated against the faster one
     // (the vCPUs' speeds differ from minute to minute; the peers' ratios stay on the pinned CPU)
-    double fastest_one = one.steps_per_s;
+    double fastest_one = one.steps_per_s, sum_ones = one.steps_per_s;
     std::vector<Row> others;
     for (const CpuRun& o : one_thread_on_each_cpu(m, w.scene.sim, x0, min_seconds, check, OneCpu::cpu(), false)) {
       fastest_one = std::max(fastest_one, o.run.steps_per_s);
+      sum_ones += o.run.steps_per_s;
       others.push_back({"physface rk2, 1 thread on CPU " + std::to_string(o.cpu) + " (the other CPU)", o.run.steps_per_s});
     }
     const PhysfaceRun two = run_physface(m, w.scene.sim, x0, 2, min_seconds, check);
@@ -305,7 +320,10 @@ std::string run_peers(const SpeedOptions& opt) {
     rows.insert(rows.begin() + 1 + static_cast<std::ptrdiff_t>(others.size()),
                 {std::string("physface rk2, 2 threads") + (m.force_layout.parts.empty() ? " (below threshold: 1 used)" : "") +
                      (bit_identical(one.after, two.after) ? "" : " DIFFERENT RESULT") + ": " +
-                     fixed(two.steps_per_s / fastest_one, 2) + "x the faster CPU's one thread",
+                     fixed(two.steps_per_s / fastest_one, 2) + "x the faster CPU's one thread" +
+                     (others.empty() || m.force_layout.parts.empty()
+                          ? std::string()
+                                     : ", " + fixed(two.steps_per_s / sum_ones, 2) + " of both CPUs' one-thread rates summed"),
                  two.steps_per_s});
     for (const Row& r : rows) {
       const double ns = ns_per_spring(r.rate, m.n_springs);

@@ -54,6 +54,11 @@ TEST(BenchSuites, ScalingQuickWritesItsTableForEverySizeAndBothThreadCounts) {
   if (two_cpus) {
     EXPECT_NE(md.find("| 1 (CPU 1"), std::string::npos) << md;
     EXPECT_NE(md.find(", faster) |"), std::string::npos) << md;
+    // refine 2 runs the parallel layout: its two-thread rate against both CPUs' rates summed
+    const std::size_t at = md.find("of the two CPUs' one-thread rates summed (");
+    ASSERT_NE(at, std::string::npos) << md;
+    const std::size_t num = md.rfind(", ", at) + 2;
+    EXPECT_GT(std::stod(md.substr(num, at - num)), 0.0) << md.substr(num, at - num);
   }
   EXPECT_NE(md.find("ns per spring evaluation"), std::string::npos);
   EXPECT_NE(md.find("bit-identical"), std::string::npos) << md;
@@ -75,6 +80,7 @@ TEST(BenchSuites, PeersQuickWritesTheBaselinesAndFloatVsDouble) {
   EXPECT_NE(md.find("x the faster CPU's one thread"), std::string::npos) << md;
   if (std::thread::hardware_concurrency() >= 2) {
     EXPECT_NE(md.find("(the other CPU)"), std::string::npos) << md;
+    EXPECT_NE(md.find(" of both CPUs' one-thread rates summed"), std::string::npos) << md;
   }
 }
 
