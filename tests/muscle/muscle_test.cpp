@@ -12,6 +12,7 @@
 #include "physface/app/session.h"
 #include "physface/io/muscle_io.h"
 #include "physface/sim/forces.h"
+#include "sim/forces_internal.h"
 
 namespace physface {
 namespace {
@@ -237,6 +238,26 @@ TEST(Settle, ReportsProgressAfterEachCheckAndPrintsItWhenAsked) {
   EXPECT_EQ(static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')), times.size()) << text.substr(0, 400);
   EXPECT_NE(text.find("settling scene 'face': t = "), std::string::npos) << text.substr(0, 400);
   EXPECT_NE(text.find("(tol_speed 0.002)"), std::string::npos) << text.substr(0, 400);
+}
+
+TEST(Expressions, SettleToTheSameFaceOnEveryKernelInstructionSet) {
+  // the face goldens (tests/golden, compared at 1e-6) must hold on a CPU without AVX-512: the
+  // AVX2 and scalar kernels round differently, and the settled faces differ only by round-off
+  // (measured 4-8e-15 cm; nudging the rest state by 1e-12 moved them 1e-14 to 1e-13). A slower
+  // ramp is another matter: docs/model.md, "Equilibria and the path"
+  using detail::ForceIsa;
+  const ForceIsa best = detail::best_force_isa();
+  for (const char* name : {"happiness", "sadness", "surprise", "anger", "fear", "disgust"}) {
+    SCOPED_TRACE(name);
+    const Displacement ref = settle_with(expression(name));
+    for (ForceIsa isa : {ForceIsa::scalar, ForceIsa::avx2}) {
+      if (static_cast<int>(isa) >= static_cast<int>(best)) continue;
+      ASSERT_EQ(detail::set_force_isa(isa), isa);
+      const Displacement d = settle_with(expression(name));
+      detail::set_force_isa(best);
+      EXPECT_LT((d.d - ref.d).colwise().norm().maxCoeff(), 1e-9) << detail::force_isa_name(isa);
+    }
+  }
 }
 
 TEST(Expressions, EachProducesItsPrototypesMotions) {
