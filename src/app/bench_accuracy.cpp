@@ -76,6 +76,15 @@ std::string fmt(double v, int precision = 3) {
 
 bool have_gnuplot() { return std::system("command -v gnuplot > /dev/null 2>&1") == 0; }
 
+// a file name as a gnuplot string (appended, not concatenated from a literal: g++ 12 warns falsely
+// (-Wrestrict) on "'" + std::string)
+std::string gp_quoted(const fs::path& p) {
+  std::string q(1, '\'');
+  q += p.string();
+  q += '\'';
+  return q;
+}
+
 }  // namespace
 
 std::string run_work_precision(const AccuracyOptions& opt) {
@@ -177,17 +186,24 @@ std::string run_work_precision(const AccuracyOptions& opt) {
     gp << "set datafile separator ','\nset terminal pngcairo size 1500,560 font ',10'\nset output '" << (dir / "work_precision.png").string()
        << "'\nset logscale xy\nset xlabel 'wall time to T (s)'\nset ylabel 'trajectory error / model size'\nset key top right font ',8'\nset format x '10^{%L}'\nset format y '10^{%L}'\n"
        << "set multiplot layout 1," << opt.scenes.size() << "\n";
+    // each point labelled with its dt, in its curve's colour
     for (const auto& scene : opt.scenes) {
       gp << "set title '" << scene << "'\nplot ";
-      for (std::size_t i = 0; i < kIntegrators.size(); ++i)
-        gp << (i ? ", " : "") << "'" << (dir / "work_precision.csv").string() << "' using (strcol(1) eq '" << scene << "' && strcol(2) eq '"
-           << integrator_name(kIntegrators[i]) << "' ? $6 : 1/0):4 with linespoints title '" << integrator_name(kIntegrators[i]) << "'";
+      for (std::size_t i = 0; i < kIntegrators.size(); ++i) {
+        const std::string csv_file = gp_quoted(dir / "work_precision.csv");
+        std::ostringstream xs;
+        xs << "(strcol(1) eq '" << scene << "' && strcol(2) eq '" << integrator_name(kIntegrators[i]) << "' ? $6 : 1/0)";
+        const std::string x = xs.str();
+        gp << (i ? ", " : "") << csv_file << " using " << x << ":4 with linespoints lt " << i + 1 << " title '"
+           << integrator_name(kIntegrators[i]) << "', " << csv_file << " using " << x
+           << ":4:(sprintf('%g', $3)) with labels font ',7' offset char 0.4,0.6 left tc lt " << i + 1 << " notitle";
+      }
       gp << "\n";
     }
     gp << "unset multiplot\n";
     gp.close();
     if (std::system(("gnuplot '" + (dir / "work_precision.gp").string() + "' 2>/dev/null").c_str()) == 0)
-      md << "![work-precision](work_precision.png)\n\n";
+      md << "![work-precision](work_precision.png)\n\nEach point is labelled with its dt.\n\n";
   }
   std::ofstream(fs::path(opt.out_dir) / "work_precision.md") << md.str();
   return md.str();
@@ -200,6 +216,8 @@ std::string run_stability_map(const AccuracyOptions& opt) {
   md << "## Stability map (patch scene, largest stable dt by bisection; watchdog = divergence)\n\n";
   const std::vector<double> ratios = opt.quick ? std::vector<double>{1, 100, 1e4} : std::vector<double>{1, 10, 100, 1e3, 1e4};
   const std::vector<double> volumes = opt.quick ? std::vector<double>{0, 10} : std::vector<double>{0, 1, 10, 100};
+  constexpr Real kLargestTried = 0.5;  // the bisection's upper end: "stable at every dt tried"
+  Real scene_dt = 0;
   md << "| integrator | volume k_v |";
   for (double r : ratios) md << " beta/alpha = " << fmt(r) << " |";
   md << "\n|---|---:|";
@@ -222,14 +240,41 @@ std::string run_stability_map(const AccuracyOptions& opt) {
         if (Status s = load_world("patch", o, &w); !s) throw UsageError{s.message};
         Controls c;
         resolve_controls(w.rig, w.facs, scenario(w), &c);
-        const Real dt = largest_stable_dt(w, c, integ, opt.quick ? 0.5 : 4.0, opt.quick ? 2e-4 : 1e-5, 0.5, opt.quick ? 5 : 10);
+        scene_dt = w.scene.sim.dt;
+        const Real dt = largest_stable_dt(w, c, integ, opt.quick ? 0.5 : 4.0, opt.quick ? 2e-4 : 1e-5, kLargestTried,
+                                          opt.quick ? 5 : 10);
         csv << integrator_name(integ) << "," << r << "," << vol << "," << dt << "\n";
-        md << " " << (dt >= 0.5 ? ">= 0.5" : fmt(dt)) << " |";
+        if (dt >= kLargestTried) md << " >= " << fmt(kLargestTried) << " |";
+        else md << " " << fmt(dt) << " |";
       }
       md << "\n";
     }
   }
   csv.close();
+  // the map plotted: largest stable dt against beta/alpha, one curve per integrator, one panel per
+  // volume weight (a point on the top line is a lower bound: stable at every dt tried)
+  if (have_gnuplot()) {
+    const fs::path dir(opt.out_dir);
+    const std::string csv_file = gp_quoted(dir / "stability.csv");
+    std::ofstream gp(dir / "stability.gp");
+    gp << "set datafile separator ','\nset terminal pngcairo size " << 380 * volumes.size() + 120 << ",520 font ',10'\n"
+       << "set output '" << (dir / "stability.png").string() << "'\nset logscale xy\nset xlabel 'beta / alpha'\n"
+       << "set ylabel 'largest stable dt'\nset key bottom left font ',8'\nset format x '10^{%L}'\nset yrange [*:" << 2 * kLargestTried
+       << "]\nset multiplot layout 1," << volumes.size() << "\n";
+    for (double vol : volumes) {
+      gp << "set title 'volume weight k_v = " << fmt(vol) << "'\nplot " << kLargestTried << " with lines dt 3 lc 'grey' title 'largest dt tried', "
+         << scene_dt << " with lines dt 2 lc 'black' title 'scene dt (" << fmt(scene_dt) << ")'";
+      for (std::size_t i = 0; i < kIntegrators.size(); ++i)
+        gp << ", " << csv_file << " using (strcol(1) eq '" << integrator_name(kIntegrators[i]) << "' && $3 == " << vol
+           << " ? $2 : 1/0):4 with linespoints lt " << i + 1 << " title '" << integrator_name(kIntegrators[i]) << "'";
+      gp << "\n";
+    }
+    gp << "unset multiplot\n";
+    gp.close();
+    if (std::system(("gnuplot '" + (dir / "stability.gp").string() + "' 2>/dev/null").c_str()) == 0)
+      md << "\n![stability map](stability.png)\n\nA point on the top line (dt " << fmt(kLargestTried)
+         << ") is a lower bound: stable at every dt tried.\n";
+  }
   // refined faces: their stiffer skin and volume terms (docs/model.md, "Refined faces") lower the
   // explicit limit; they step at sim.dt / 4^refine, and this table shows the margin that leaves
   std::ofstream rcsv(fs::path(opt.out_dir) / "stability_refined.csv");

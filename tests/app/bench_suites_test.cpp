@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -102,6 +103,12 @@ TEST(BenchSuites, AllQuickRunsEverySuiteInOneProcessAndWritesEveryFile) {
   for (const char* f : {"work_precision.csv", "stability.csv", "stability_refined.csv", "extreme.csv", "scaling.csv", "peers.csv", "precision.csv",
                         "results.md", "results.json"})
     EXPECT_TRUE(fs::exists(dir + "/" + f)) << f;
+  // the plots (scripts/setup installs gnuplot): work-precision with every point's dt, the stability map
+  if (std::system("command -v gnuplot > /dev/null 2>&1") == 0) {
+    for (const char* f : {"work_precision.png", "stability.png"}) EXPECT_GT(fs::file_size(dir + "/" + f), 10000u) << f;
+    EXPECT_NE(read(dir + "/work_precision.gp").find("sprintf('%g', $3)) with labels"), std::string::npos);
+    EXPECT_NE(read(dir + "/stability.md").find("![stability map](stability.png)"), std::string::npos);
+  }
   // the refined faces step below their measured explicit limit (refine 0 and 1 in --quick)
   std::ifstream refined(dir + "/stability_refined.csv");
   std::string line;
