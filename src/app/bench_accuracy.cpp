@@ -12,6 +12,8 @@
 #include <iostream>
 #include <sstream>
 
+#include "app/gnuplot.h"
+
 namespace physface {
 
 namespace fs = std::filesystem;
@@ -54,6 +56,29 @@ bool trajectory(const World& w, const Controls& c, Integrator integ, Real dt, Re
   return ok;
 }
 
+// integrates to time T, keeping the positions at T/n, 2T/n, ..., T (the wall time excludes the
+// copies); false if the watchdog stopped it
+bool trajectory_points(const World& w, const Controls& c, Integrator integ, Real dt, Real T, int n,
+                       std::vector<Matrix3X>* points, double* wall) {
+  SimOptions opt = w.scene.sim;
+  opt.integrator = integ;
+  opt.dt = dt;
+  opt.linear_solver = LinearSolver::ldlt;
+  SimState s = start_state(w, c);
+  SimScratch scr = make_scratch(w.model);
+  WatchdogReport r;
+  points->clear();
+  *wall = 0;
+  for (int k = 0; k < n; ++k) {
+    const auto t0 = Clock::now();
+    const bool ok = run_for(w.model, opt, w.scene.watchdog, T / n, s, scr, &r);
+    *wall += seconds_since(t0);
+    if (!ok) return false;
+    points->push_back(s.x);
+  }
+  return true;
+}
+
 // largest dt in [lo, hi] for which a run to T stays stable (bisection in log dt)
 Real largest_stable_dt(const World& w, const Controls& c, Integrator integ, Real T, Real lo, Real hi, int iterations) {
   SimState s;
@@ -74,17 +99,6 @@ std::string fmt(double v, int precision = 3) {
   return o.str();
 }
 
-bool have_gnuplot() { return std::system("command -v gnuplot > /dev/null 2>&1") == 0; }
-
-// a file name as a gnuplot string (appended, not concatenated from a literal: g++ 12 warns falsely
-// (-Wrestrict) on "'" + std::string)
-std::string gp_quoted(const fs::path& p) {
-  std::string q(1, '\'');
-  q += p.string();
-  q += '\'';
-  return q;
-}
-
 }  // namespace
 
 std::string run_work_precision(const AccuracyOptions& opt) {
@@ -93,6 +107,7 @@ std::string run_work_precision(const AccuracyOptions& opt) {
   std::ostringstream md;
   md << "## Work-precision\n\n";
   const int n_dt = opt.quick ? 3 : 5;
+  constexpr int kCheckpoints = 4;  // trajectory errors at T/4, T/2, 3T/4 and T
   for (const auto& scene : opt.scenes) {
     World w;
     if (Status s = load_world(scene, {}, &w); !s) throw UsageError{s.message};
@@ -115,10 +130,11 @@ std::string run_work_precision(const AccuracyOptions& opt) {
       dt_max.push_back(d);
       if (d > 0) dt_min = std::min(dt_min, d / std::pow(2.0, n_dt - 1));
     }
-    // references: RK4 at dt_min / 16 to T, and a tightly converged equilibrium
-    SimState ref;
+    // references: RK4 at dt_min / 16 to T (positions at the checkpoints), and a tightly
+    // converged equilibrium
+    std::vector<Matrix3X> ref;
     double wall;
-    trajectory(w, c, Integrator::rk4, dt_min / 16, T, &ref, &wall);
+    trajectory_points(w, c, Integrator::rk4, dt_min / 16, T, kCheckpoints, &ref, &wall);
     SimState eq_ref = start_state(w, c);
     {
       SimScratch scr = make_scratch(w.model);
@@ -128,7 +144,8 @@ std::string run_work_precision(const AccuracyOptions& opt) {
       tight.max_time = opt.quick ? 200 : 1e4;
       run_to_equilibrium(w.model, w.scene.sim, tight, w.scene.watchdog, eq_ref, scr);
     }
-    md << "### " << scene << " (T = " << T << ", errors relative to the model size " << fmt(size) << ")\n\n"
+    md << "### " << scene << " (T = " << T << "; trajectory errors: the largest at t = T/4, T/2, 3T/4 and T; "
+       << "relative to the model size " << fmt(size) << ")\n\n"
        << "| integrator | dt | trajectory error (max) | wall to T (s) | equilibrium error (max) | wall to equilibrium (s) | order (measured / theory) |\n"
        << "|---|---:|---:|---:|---:|---:|---|\n";
     for (std::size_t i = 0; i < kIntegrators.size(); ++i) {
@@ -137,14 +154,18 @@ std::string run_work_precision(const AccuracyOptions& opt) {
       std::vector<double> dts, errs;
       for (int k = 0; k < n_dt; ++k) {
         const Real dt = dt_max[i] / std::pow(2.0, k);
-        SimState s;
+        std::vector<Matrix3X> points;
         double wall_T = 0;
-        const bool ok = trajectory(w, c, integ, dt, T, &s, &wall_T);
+        const bool ok = trajectory_points(w, c, integ, dt, T, kCheckpoints, &points, &wall_T);
         double traj_max = NAN, traj_rms = NAN;
         if (ok) {
-          const Matrix3X d = s.x - ref.x;
-          traj_max = d.colwise().norm().maxCoeff() / size;
-          traj_rms = std::sqrt(d.squaredNorm() / d.cols()) / size;
+          // the largest error over the checkpoints (the transient's early part included)
+          traj_max = traj_rms = 0;
+          for (int p = 0; p < kCheckpoints; ++p) {
+            const Matrix3X d = points[p] - ref[p];
+            traj_max = std::max(traj_max, d.colwise().norm().maxCoeff() / size);
+            traj_rms = std::max(traj_rms, std::sqrt(d.squaredNorm() / d.cols()) / size);
+          }
           dts.push_back(dt);
           errs.push_back(traj_max);
         }
@@ -202,7 +223,7 @@ std::string run_work_precision(const AccuracyOptions& opt) {
     }
     gp << "unset multiplot\n";
     gp.close();
-    if (std::system(("gnuplot '" + (dir / "work_precision.gp").string() + "' 2>/dev/null").c_str()) == 0)
+    if (run_gnuplot(dir / "work_precision.gp"))
       md << "![work-precision](work_precision.png)\n\nEach point is labelled with its dt.\n\n";
   }
   std::ofstream(fs::path(opt.out_dir) / "work_precision.md") << md.str();
@@ -271,7 +292,7 @@ std::string run_stability_map(const AccuracyOptions& opt) {
     }
     gp << "unset multiplot\n";
     gp.close();
-    if (std::system(("gnuplot '" + (dir / "stability.gp").string() + "' 2>/dev/null").c_str()) == 0)
+    if (run_gnuplot(dir / "stability.gp"))
       md << "\n![stability map](stability.png)\n\nA point on the top line (dt " << fmt(kLargestTried)
          << ") is a lower bound: stable at every dt tried.\n";
   }

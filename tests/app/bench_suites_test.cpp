@@ -63,6 +63,10 @@ TEST(BenchSuites, ScalingQuickWritesItsTableForEverySizeAndBothThreadCounts) {
   }
   EXPECT_NE(md.find("ns per spring evaluation"), std::string::npos);
   EXPECT_NE(md.find("bit-identical"), std::string::npos) << md;
+  if (std::system("command -v gnuplot > /dev/null 2>&1") == 0) {  // scripts/setup installs it
+    EXPECT_GT(fs::file_size(dir + "/scaling.png"), 10000u);
+    EXPECT_NE(md.find("![scaling](scaling.png)"), std::string::npos);
+  }
   EXPECT_EQ(md.find("DIFFERENT"), std::string::npos) << md;
 }
 
