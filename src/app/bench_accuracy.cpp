@@ -41,29 +41,20 @@ SimState start_state(const World& w, const Controls& c) {
   return s;
 }
 
-// integrates to time T; false if the watchdog stopped it
-bool trajectory(const World& w, const Controls& c, Integrator integ, Real dt, Real T, SimState* out, double* wall) {
+// the scene's options with another integrator and dt (LDLT for implicit Euler: exact solves)
+SimOptions options_for(const World& w, Integrator integ, Real dt) {
   SimOptions opt = w.scene.sim;
   opt.integrator = integ;
   opt.dt = dt;
   opt.linear_solver = LinearSolver::ldlt;
-  *out = start_state(w, c);
-  SimScratch scr = make_scratch(w.model);
-  WatchdogReport r;
-  const auto t0 = Clock::now();
-  const bool ok = run_for(w.model, opt, w.scene.watchdog, T, *out, scr, &r);
-  *wall = seconds_since(t0);
-  return ok;
+  return opt;
 }
 
 // integrates to time T, keeping the positions at T/n, 2T/n, ..., T (the wall time excludes the
 // copies); false if the watchdog stopped it
 bool trajectory_points(const World& w, const Controls& c, Integrator integ, Real dt, Real T, int n,
                        std::vector<Matrix3X>* points, double* wall) {
-  SimOptions opt = w.scene.sim;
-  opt.integrator = integ;
-  opt.dt = dt;
-  opt.linear_solver = LinearSolver::ldlt;
+  const SimOptions opt = options_for(w, integ, dt);
   SimState s = start_state(w, c);
   SimScratch scr = make_scratch(w.model);
   WatchdogReport r;
@@ -79,15 +70,20 @@ bool trajectory_points(const World& w, const Controls& c, Integrator integ, Real
   return true;
 }
 
+// true if a run to T stays stable (the watchdog never fires)
+bool stays_stable(const World& w, const Controls& c, Integrator integ, Real dt, Real T) {
+  std::vector<Matrix3X> end;
+  double wall;
+  return trajectory_points(w, c, integ, dt, T, 1, &end, &wall);
+}
+
 // largest dt in [lo, hi] for which a run to T stays stable (bisection in log dt)
 Real largest_stable_dt(const World& w, const Controls& c, Integrator integ, Real T, Real lo, Real hi, int iterations) {
-  SimState s;
-  double wall;
-  if (trajectory(w, c, integ, hi, T, &s, &wall)) return hi;
-  if (!trajectory(w, c, integ, lo, T, &s, &wall)) return 0;
+  if (stays_stable(w, c, integ, hi, T)) return hi;
+  if (!stays_stable(w, c, integ, lo, T)) return 0;
   for (int k = 0; k < iterations; ++k) {
     const Real mid = std::sqrt(lo * hi);
-    if (trajectory(w, c, integ, mid, T, &s, &wall)) lo = mid;
+    if (stays_stable(w, c, integ, mid, T)) lo = mid;
     else hi = mid;
   }
   return lo;
@@ -122,9 +118,7 @@ std::string run_work_precision(const AccuracyOptions& opt) {
     for (Integrator integ : kIntegrators) {
       Real d = 0;
       for (int k = 0; k < 8 && d == 0; ++k) {
-        SimState probe;
-        double w_probe;
-        if (integ == Integrator::implicit_euler || trajectory(w, c, integ, cap / std::pow(2.0, k), T, &probe, &w_probe))
+        if (integ == Integrator::implicit_euler || stays_stable(w, c, integ, cap / std::pow(2.0, k), T))
           d = cap / std::pow(2.0, k);
       }
       dt_max.push_back(d);
@@ -170,10 +164,7 @@ std::string run_work_precision(const AccuracyOptions& opt) {
           errs.push_back(traj_max);
         }
         // time to equilibrium within the scene's tolerance, and the distance from the reference
-        SimOptions so = w.scene.sim;
-        so.integrator = integ;
-        so.dt = dt;
-        so.linear_solver = LinearSolver::ldlt;
+        const SimOptions so = options_for(w, integ, dt);
         SimState e = start_state(w, c);
         SimScratch scr = make_scratch(w.model);
         const auto t0 = Clock::now();
