@@ -195,14 +195,14 @@ std::string run_work_precision(const AccuracyOptions& opt) {
   if (have_gnuplot()) {
     const fs::path dir(opt.out_dir);
     std::ofstream gp(dir / "work_precision.gp");
-    gp << "set datafile separator ','\nset terminal pngcairo size 1500,560 font ',10'\nset output '" << (dir / "work_precision.png").string()
-       << "'\nset logscale xy\nset xlabel 'wall time to T (s)'\nset ylabel 'trajectory error / model size'\nset key top right font ',8'\nset format x '10^{%L}'\nset format y '10^{%L}'\n"
+    const std::string csv_file = gp_quoted(dir / "work_precision.csv");
+    gp << "set datafile separator ','\nset terminal pngcairo size 1500,560 font ',10'\nset output " << gp_quoted(dir / "work_precision.png")
+       << "\nset logscale xy\nset xlabel 'wall time to T (s)'\nset ylabel 'trajectory error / model size'\nset key top right font ',8'\nset format x '10^{%L}'\nset format y '10^{%L}'\n"
        << "set multiplot layout 1," << opt.scenes.size() << "\n";
     // each point labelled with its dt, in its curve's colour
     for (const auto& scene : opt.scenes) {
       gp << "set title '" << scene << "'\nplot ";
       for (std::size_t i = 0; i < kIntegrators.size(); ++i) {
-        const std::string csv_file = gp_quoted(dir / "work_precision.csv");
         std::ostringstream xs;
         xs << "(strcol(1) eq '" << scene << "' && strcol(2) eq '" << integrator_name(kIntegrators[i]) << "' ? $6 : 1/0)";
         const std::string x = xs.str();
@@ -270,7 +270,7 @@ std::string run_stability_map(const AccuracyOptions& opt) {
     const std::string csv_file = gp_quoted(dir / "stability.csv");
     std::ofstream gp(dir / "stability.gp");
     gp << "set datafile separator ','\nset terminal pngcairo size " << 380 * volumes.size() + 120 << ",520 font ',10'\n"
-       << "set output '" << (dir / "stability.png").string() << "'\nset logscale xy\nset xlabel 'beta / alpha'\n"
+       << "set output " << gp_quoted(dir / "stability.png") << "\nset logscale xy\nset xlabel 'beta / alpha'\n"
        << "set ylabel 'largest stable dt'\nset key bottom left font ',8'\nset format x '10^{%L}'\nset yrange [*:" << 2 * kLargestTried
        << "]\nset multiplot layout 1," << volumes.size() << "\n";
     for (double vol : volumes) {

@@ -356,7 +356,7 @@ std::string run_peers(const SpeedOptions& opt) {
                      fixed(two.steps_per_s / fastest_one, 2) + "x the faster CPU's one thread" +
                      (others.empty() || m.force_layout.parts.empty()
                           ? std::string()
-                                     : ", " + fixed(two.steps_per_s / sum_ones, 2) + " of both CPUs' one-thread rates summed"),
+                          : ", " + fixed(two.steps_per_s / sum_ones, 2) + " of both CPUs' one-thread rates summed"),
                  two.steps_per_s});
     for (const Row& r : rows) {
       const double ns = ns_per_spring(r.rate, m.n_springs);
