@@ -192,8 +192,10 @@ std::string run_scaling(const SpeedOptions& opt) {
   // two threads against the sum of both CPUs' one-thread rates: the most any split of the work
   // could reach on this host, whose vCPUs differ in speed (an upper bound: the runs alone share no cache)
   std::ostringstream sums;
-  // the plot's series (springs, steps/s, ns per spring): one thread on CPU 0, on CPU 1, unpinned; two threads
-  std::ostringstream plotted[4];
+  // the plot's series (springs, steps/s, ns per spring): one thread on each CPU measured (at most
+  // two, see one_thread_on_each_cpu), then two threads; titled by the CPUs actually used
+  std::ostringstream plotted[3];
+  std::string titles[3] = {"", "", "2 threads"};
   for (int r = 0; r <= opt.max_refine; ++r) {
     World w;
     if (Status s = load_world("face", {"scene.refine=" + std::to_string(r)}, &w); !s) throw UsageError{s.message};
@@ -220,7 +222,9 @@ std::string run_scaling(const SpeedOptions& opt) {
       csv << r << "," << m.n_nodes << "," << m.n_springs << "," << m.volumes.size() << "," << m.drives.size() << ","
           << threads << "," << cpu << "," << run.steps_per_s << "," << ns << "," << speedup << "," << (same ? 1 : 0)
           << "\n";
-      plotted[threads == 2 ? 3 : cpu == 0 ? 0 : cpu == 1 ? 1 : 2] << m.n_springs << " " << run.steps_per_s << " " << ns << "\n";
+      const std::size_t series = is_two ? 2 : k;
+      plotted[series] << m.n_springs << " " << run.steps_per_s << " " << ns << "\n";
+      if (!is_two) titles[series] = cpu >= 0 ? "1 thread, CPU " + std::to_string(cpu) : std::string("1 thread (unpinned)");
       md << "| " << r << " | " << m.n_nodes << " | " << m.n_springs << " | " << m.volumes.size() << " | " << threads
          << (is_two ? std::string(parallel ? "" : " (below threshold: 1 used)")
                     : " (" + (cpu >= 0 ? "CPU " + std::to_string(cpu) : std::string("unpinned")) +
@@ -251,8 +255,7 @@ std::string run_scaling(const SpeedOptions& opt) {
   if (have_gnuplot()) {
     const fs::path dir(opt.out_dir);
     std::ofstream gp(dir / "scaling.gp");
-    const char* titles[] = {"1 thread, CPU 0", "1 thread, CPU 1", "1 thread (unpinned)", "2 threads"};
-    for (int k = 0; k < 4; ++k) gp << "$s" << k << " << EOD\n" << plotted[k].str() << "EOD\n";
+    for (int k = 0; k < 3; ++k) gp << "$s" << k << " << EOD\n" << plotted[k].str() << "EOD\n";
     gp << "set terminal pngcairo size 1100,460 font ',10'\nset output "
        << gp_quoted(dir / "scaling.png") << "\nset logscale x\nset xlabel 'springs'\nset key font ',8'\n"
        << "set format x '10^{%L}'\nset multiplot layout 1,2\n";
@@ -262,7 +265,7 @@ std::string run_scaling(const SpeedOptions& opt) {
                          : "unset logscale y\nset format y '%g'\nset yrange [0:*]\nset key bottom right\n")
          << "set ylabel '" << label << "'\nset title '" << label << " (default face refined 0.." << opt.max_refine << "x)'\nplot ";
       bool first = true;
-      for (int k = 0; k < 4; ++k) {
+      for (int k = 0; k < 3; ++k) {
         if (plotted[k].str().empty()) continue;
         gp << (first ? "" : ", ") << "$s" << k << " using 1:" << column << " with linespoints lt " << k + 1 << " title '"
            << titles[k] << "'";

@@ -243,7 +243,7 @@ TEST(Settle, ReportsProgressAfterEachCheckAndPrintsItWhenAsked) {
 TEST(Expressions, SettleToTheSameFaceOnEveryKernelInstructionSet) {
   // the face goldens (tests/golden, compared at 1e-6) must hold on a CPU without AVX-512: the
   // AVX2 and scalar kernels round differently, and the settled faces differ only by round-off
-  // (measured 4-8e-15 cm; nudging the rest state by 1e-12 moved them 1e-14 to 1e-13). A slower
+  // (measured 4-8e-15 cm; nudging the rest state by 1e-12 moved them 8e-15 to 1.1e-13). A slower
   // ramp is another matter: docs/model.md, "Equilibria and the path"
   using detail::ForceIsa;
   const ForceIsa best = detail::best_force_isa();
