@@ -8,6 +8,7 @@
 #include <opencv2/core.hpp>
 
 #include "app/analysis_model.h"
+#include "app/output_files.h"
 
 namespace physface {
 
@@ -15,9 +16,6 @@ namespace physface {
 /// y down, pixel centres at integers). Errors name the file and the entry.
 Status read_contours_json(const std::string& path, std::vector<FeatureContour>* out);
 std::string contours_json(const std::vector<FeatureContour>& contours, int indent = 1);
-
-/// Writes `text` to path through a temporary file in the same directory and a rename.
-Status write_text_file(const std::string& path, const std::string& text);
 
 /// A CSV table: a header row and numeric rows (NaN written as an empty cell).
 struct CsvTable {
@@ -49,25 +47,5 @@ Status read_response_cache(const std::string& path, const CameraFile& key, const
 /// empty input and on frames whose size differs from the first. `fps` gets the video's rate (or 25).
 Status read_frames(const std::string& input, int max_frames, std::vector<cv::Mat>* frames, double* fps,
                    std::string* frame_dir);
-
-/// An output directory written in a hidden staging directory next to it and moved into place by
-/// commit(); destroyed uncommitted (an error) it removes everything it wrote.
-class StagedDirectory {
- public:
-  /// Throws UsageError when the parent directory does not exist or is not writable.
-  explicit StagedDirectory(const std::string& final_dir);
-  ~StagedDirectory();
-  StagedDirectory(const StagedDirectory&) = delete;
-  StagedDirectory& operator=(const StagedDirectory&) = delete;
-  /// Path of a file inside the staging directory (sub-directories are created).
-  std::string path(const std::string& relative) const;
-  /// Moves the staged files into the final directory (replacing files of the same name).
-  void commit();
-  const std::string& final_dir() const { return final_; }
-
- private:
-  std::string final_, stage_;
-  bool committed_ = false;
-};
 
 }  // namespace physface

@@ -7,12 +7,12 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
 
 #include "app/gnuplot.h"
+#include "app/output_files.h"
 
 namespace physface {
 
@@ -98,7 +98,7 @@ std::string fmt(double v, int precision = 3) {
 }  // namespace
 
 std::string run_work_precision(const AccuracyOptions& opt) {
-  std::ofstream csv(fs::path(opt.out_dir) / "work_precision.csv");
+  std::ostringstream csv;
   csv << "scene,integrator,dt,traj_max_rel,traj_rms_rel,wall_to_T_s,eq_max_rel,wall_to_eq_s,eq_steps\n";
   std::ostringstream md;
   md << "## Work-precision\n\n";
@@ -191,12 +191,12 @@ std::string run_work_precision(const AccuracyOptions& opt) {
     }
     md << "\n";
   }
-  csv.close();
+  const fs::path dir(opt.out_dir);
+  write_text_file_or_throw((dir / "work_precision.csv").string(), csv.str());
   if (have_gnuplot()) {
-    const fs::path dir(opt.out_dir);
-    std::ofstream gp(dir / "work_precision.gp");
-    const std::string csv_file = gp_quoted(dir / "work_precision.csv");
-    gp << "set datafile separator ','\nset terminal pngcairo size 1500,560 font ',10'\nset output " << gp_quoted(dir / "work_precision.png")
+    std::ostringstream gp;
+    const std::string csv_file = gp_quoted("work_precision.csv");
+    gp << "set datafile separator ','\nset terminal pngcairo size 1500,560 font ',10'\nset output " << gp_quoted("work_precision.png")
        << "\nset logscale xy\nset xlabel 'wall time to T (s)'\nset ylabel 'trajectory error / model size'\nset key top right font ',8'\nset format x '10^{%L}'\nset format y '10^{%L}'\n"
        << "set multiplot layout 1," << opt.scenes.size() << "\n";
     // each point labelled with its dt, in its curve's colour
@@ -213,16 +213,15 @@ std::string run_work_precision(const AccuracyOptions& opt) {
       gp << "\n";
     }
     gp << "unset multiplot\n";
-    gp.close();
-    if (run_gnuplot(dir / "work_precision.gp"))
+    if (plot_with_gnuplot(dir, "work_precision.gp", gp.str()))
       md << "![work-precision](work_precision.png)\n\nEach point is labelled with its dt.\n\n";
   }
-  std::ofstream(fs::path(opt.out_dir) / "work_precision.md") << md.str();
+  write_text_file_or_throw((dir / "work_precision.md").string(), md.str());
   return md.str();
 }
 
 std::string run_stability_map(const AccuracyOptions& opt) {
-  std::ofstream csv(fs::path(opt.out_dir) / "stability.csv");
+  std::ostringstream csv;
   csv << "integrator,beta_over_alpha,volume,largest_stable_dt\n";
   std::ostringstream md;
   md << "## Stability map (patch scene, largest stable dt by bisection; watchdog = divergence)\n\n";
@@ -262,15 +261,15 @@ std::string run_stability_map(const AccuracyOptions& opt) {
       md << "\n";
     }
   }
-  csv.close();
+  const fs::path dir(opt.out_dir);
+  write_text_file_or_throw((dir / "stability.csv").string(), csv.str());
   // the map plotted: largest stable dt against beta/alpha, one curve per integrator, one panel per
   // volume weight (a point on the top line is a lower bound: stable at every dt tried)
   if (have_gnuplot()) {
-    const fs::path dir(opt.out_dir);
-    const std::string csv_file = gp_quoted(dir / "stability.csv");
-    std::ofstream gp(dir / "stability.gp");
+    const std::string csv_file = gp_quoted("stability.csv");
+    std::ostringstream gp;
     gp << "set datafile separator ','\nset terminal pngcairo size " << 380 * volumes.size() + 120 << ",520 font ',10'\n"
-       << "set output " << gp_quoted(dir / "stability.png") << "\nset logscale xy\nset xlabel 'beta / alpha'\n"
+       << "set output " << gp_quoted("stability.png") << "\nset logscale xy\nset xlabel 'beta / alpha'\n"
        << "set ylabel 'largest stable dt'\nset key bottom left font ',8'\nset format x '10^{%L}'\nset yrange [*:" << 2 * kLargestTried
        << "]\nset multiplot layout 1," << volumes.size() << "\n";
     for (double vol : volumes) {
@@ -282,14 +281,13 @@ std::string run_stability_map(const AccuracyOptions& opt) {
       gp << "\n";
     }
     gp << "unset multiplot\n";
-    gp.close();
-    if (run_gnuplot(dir / "stability.gp"))
+    if (plot_with_gnuplot(dir, "stability.gp", gp.str()))
       md << "\n![stability map](stability.png)\n\nA point on the top line (dt " << fmt(kLargestTried)
          << ") is a lower bound: stable at every dt tried.\n";
   }
   // refined faces: their stiffer skin and volume terms (docs/model.md, "Refined faces") lower the
   // explicit limit; they step at sim.dt / 4^refine, and this table shows the margin that leaves
-  std::ofstream rcsv(fs::path(opt.out_dir) / "stability_refined.csv");
+  std::ostringstream rcsv;
   rcsv << "refine,springs,largest_stable_dt_rk2,dt_used,margin\n";
   const Real T = opt.quick ? 1.0 : 5.0;
   md << "\n## Explicit limit of the refined faces (face, happiness switched on at t = 0, RK2 midpoint to t = " << fmt(T)
@@ -306,7 +304,8 @@ std::string run_stability_map(const AccuracyOptions& opt) {
     md << "| " << level << " | " << w.model.n_springs << " | " << fmt(limit) << " | " << fmt(used) << " | "
        << fmt(limit / used) << "x |\n";
   }
-  std::ofstream(fs::path(opt.out_dir) / "stability.md") << md.str();
+  write_text_file_or_throw((dir / "stability_refined.csv").string(), rcsv.str());
+  write_text_file_or_throw((dir / "stability.md").string(), md.str());
   return md.str();
 }
 

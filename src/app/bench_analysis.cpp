@@ -3,7 +3,6 @@
 #include <benchmark/benchmark.h>
 
 #include <chrono>
-#include <fstream>
 #include <iomanip>
 #include <memory>
 #include <sstream>
@@ -14,6 +13,7 @@
 
 #include "app/analysis_model.h"
 #include "app/commands.h"
+#include "app/output_files.h"
 #include "physface/facs/timeline.h"
 
 namespace physface {
@@ -170,11 +170,11 @@ std::string run_analysis_bench(bool quick, const std::string& out_dir) {
        << " | " << std::setprecision(0) << r.snake_steps << " | " << std::setprecision(2) << r.fps / baseline << "x | "
        << r.fps / 30.0 << "x |\n";
   if (!out_dir.empty()) {
-    std::ofstream(out_dir + "/analysis.md") << md.str();
+    write_text_file_or_throw(out_dir + "/analysis.md", md.str());
     nlohmann::json j = nlohmann::json::array();
     for (const Row& r : rows)
       j.push_back({{"stage", r.what}, {"fps", r.fps}, {"ms_per_frame", r.ms}, {"snake_steps_per_frame", r.snake_steps}});
-    std::ofstream(out_dir + "/analysis.json") << j.dump(2) << "\n";
+    write_text_file_or_throw(out_dir + "/analysis.json", j.dump(2) + "\n");
   }
   return md.str();
 }

@@ -6,11 +6,11 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
 
+#include "app/output_files.h"
 #include "physface/app/session.h"
 #include "physface/sim/forces.h"
 
@@ -129,7 +129,7 @@ void displace(Case& c, Real amount) {
 }  // namespace
 
 std::string run_extreme_cases(const ExtremeOptions& opt) {
-  std::ofstream csv(fs::path(opt.out_dir) / "extreme.csv");
+  std::ostringstream csv;
   csv << "case,integrator,dt,outcome,steps,sim_time,wall_s,finite_state,detail\n";
   std::ostringstream md;
   md << "## Extreme cases (each run to equilibrium, to max_time, or to a watchdog stop)\n\n"
@@ -231,7 +231,8 @@ std::string run_extreme_cases(const ExtremeOptions& opt) {
     }
   }
   md << "\n";
-  std::ofstream(fs::path(opt.out_dir) / "extreme.md") << md.str();
+  write_text_file_or_throw((fs::path(opt.out_dir) / "extreme.csv").string(), csv.str());
+  write_text_file_or_throw((fs::path(opt.out_dir) / "extreme.md").string(), md.str());
   return md.str();
 }
 

@@ -9,7 +9,6 @@
 #include <cstring>
 #include <thread>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <iomanip>
 #include <iostream>
@@ -18,6 +17,7 @@
 #include <utility>
 
 #include "app/gnuplot.h"
+#include "app/output_files.h"
 #include "bullet_baseline.h"
 #include "physface/app/session.h"
 #include "plain_reference.h"
@@ -175,7 +175,7 @@ bool bit_identical(const SimState& a, const SimState& b) {
 }  // namespace
 
 std::string run_scaling(const SpeedOptions& opt) {
-  std::ofstream csv(fs::path(opt.out_dir) / "scaling.csv");
+  std::ostringstream csv;
   csv << "refine,nodes,springs,volume_elements,drives,threads,cpu,rk2_steps_per_s,ns_per_spring,speedup,bit_identical\n";
   std::ostringstream md;
   md << "## Scaling (default face refined by midpoint subdivision; RK2 midpoint, dt = 0.02 / 4^refine (the refined "
@@ -250,14 +250,14 @@ std::string run_scaling(const SpeedOptions& opt) {
     md << "Two threads against the sum of the two CPUs' one-thread rates (the most a split of the work could reach "
           "with both vCPUs at their speeds alone; an upper bound, since alone a thread has the caches to itself):\n\n"
        << sums.str() << "\n";
-  csv.close();
+  const fs::path dir(opt.out_dir);
+  write_text_file_or_throw((dir / "scaling.csv").string(), csv.str());
   // plotted: steps/s and ns per spring evaluation against the model size, per CPU and thread count
   if (have_gnuplot()) {
-    const fs::path dir(opt.out_dir);
-    std::ofstream gp(dir / "scaling.gp");
+    std::ostringstream gp;
     for (int k = 0; k < 3; ++k) gp << "$s" << k << " << EOD\n" << plotted[k].str() << "EOD\n";
     gp << "set terminal pngcairo size 1100,460 font ',10'\nset output "
-       << gp_quoted(dir / "scaling.png") << "\nset logscale x\nset xlabel 'springs'\nset key font ',8'\n"
+       << gp_quoted("scaling.png") << "\nset logscale x\nset xlabel 'springs'\nset key font ',8'\n"
        << "set format x '10^{%L}'\nset multiplot layout 1,2\n";
     const std::pair<int, const char*> panels[] = {{2, "RK2 steps/s"}, {3, "ns per spring evaluation"}};
     for (const auto& [column, label] : panels) {
@@ -274,17 +274,16 @@ std::string run_scaling(const SpeedOptions& opt) {
       gp << "\n";
     }
     gp << "unset multiplot\n";
-    gp.close();
-    if (run_gnuplot(dir / "scaling.gp")) md << "![scaling](scaling.png)\n\n";
+    if (plot_with_gnuplot(dir, "scaling.gp", gp.str())) md << "![scaling](scaling.png)\n\n";
   }
-  std::ofstream(fs::path(opt.out_dir) / "scaling.md") << md.str();
+  write_text_file_or_throw((dir / "scaling.md").string(), md.str());
   return md.str();
 }
 
 std::string run_peers(const SpeedOptions& opt) {
-  std::ofstream csv(fs::path(opt.out_dir) / "peers.csv");
+  std::ostringstream csv;
   csv << "lattice,nodes,springs,method,steps_per_s,ns_per_spring,physface_1t_over_this\n";
-  std::ofstream pcsv(fs::path(opt.out_dir) / "precision.csv");
+  std::ostringstream pcsv;
   pcsv << "lattice,springs,precision,steps_per_s,max_deviation_from_double_rel,steps\n";
   std::ostringstream md, pmd;
   md << "## Peers (box lattice of hexahedra with face cross-struts, bottom layer fixed, no gravity, every mobile "
@@ -401,7 +400,10 @@ std::string run_peers(const SpeedOptions& opt) {
         << " (|(|r| - l)| / l at rest); double keeps it near 1e-16, which the force tests rely on (1e-12).\n\n";
   }
   md << "\n";
-  std::ofstream(fs::path(opt.out_dir) / "peers.md") << md.str() << pmd.str();
+  const fs::path dir(opt.out_dir);
+  write_text_file_or_throw((dir / "peers.csv").string(), csv.str());
+  write_text_file_or_throw((dir / "precision.csv").string(), pcsv.str());
+  write_text_file_or_throw((dir / "peers.md").string(), md.str() + pmd.str());
   return md.str() + pmd.str();
 }
 

@@ -6,8 +6,6 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
 
@@ -18,6 +16,7 @@
 #include "app/bench_speed.h"
 #include "app/bench_analysis.h"
 #include "app/face_view.h"
+#include "app/output_files.h"
 
 namespace physface {
 
@@ -37,43 +36,54 @@ Runner add_bench(CLI::App& app) {
   auto out = std::make_shared<std::string>();
   sub->add_flag("--quick", *quick, "short runs (smoke test, < 1 minute)");
   sub->add_option("--scenes", *scenes, "scenes to measure")->capture_default_str();
-  sub->add_option("-o,--output", *out, "directory for results.json and results.md");
+  sub->add_option("-o,--output", *out,
+                  "directory for the results (created if missing; written complete when the run ends, or not at all)");
   auto render = std::make_shared<bool>(true);
   auto suite = std::make_shared<std::string>("speed");
   sub->add_option("--suite", *suite, "speed | work-precision | stability | extreme | scaling | peers | analysis | all")
       ->capture_default_str();
   sub->add_flag("--render,!--no-render", *render, "also measure frames/s of the default face at 512x512");
   return [quick, scenes, out, render, suite] {
-    if (!out->empty() && !std::filesystem::is_directory(*out))
-      throw UsageError{*out + ": the output directory does not exist"};
     const std::vector<std::string> suites{"speed", "work-precision", "stability", "extreme", "scaling", "peers", "analysis", "all"};
     if (std::find(suites.begin(), suites.end(), *suite) == suites.end())
       throw UsageError{"--suite '" + *suite + "': expected speed, work-precision, stability, extreme, scaling, peers, analysis or all"};
-    if (*suite == "analysis") {
-      std::cout << "\n" << run_analysis_bench(*quick, *out);
+    if (*suite != "speed" && *suite != "analysis" && out->empty())
+      throw UsageError{"--suite " + *suite + " needs -o DIR for its CSV and tables"};
+    // every file goes into a staging directory next to DIR, checked before anything runs (a run can
+    // take minutes) and moved into DIR when the run has finished: an error leaves DIR as it was
+    std::unique_ptr<StagedDirectory> stage;
+    if (!out->empty()) stage = std::make_unique<StagedDirectory>(*out);
+    const std::string dir = stage ? stage->staging_dir() : std::string();
+    auto finish = [&] {
+      if (!stage) return 0;
+      stage->commit();
+      std::cout << "wrote the results into " << stage->final_dir() << "\n";
       return 0;
+    };
+    if (*suite == "analysis") {
+      std::cout << "\n" << run_analysis_bench(*quick, dir);
+      return finish();
     }
     if (*suite != "speed") {
-      if (out->empty()) throw UsageError{"--suite " + *suite + " needs -o DIR for its CSV and tables"};
       auto wanted = [&](const char* name) { return *suite == name || *suite == "all"; };
       AccuracyOptions a;
       a.quick = *quick;
-      a.out_dir = *out;
+      a.out_dir = dir;
       a.scenes = *scenes;
       SpeedOptions sp;
       sp.quick = *quick;
-      sp.out_dir = *out;
+      sp.out_dir = dir;
       sp.max_refine = *quick ? 2 : 3;
       ExtremeOptions ex;
       ex.quick = *quick;
-      ex.out_dir = *out;
+      ex.out_dir = dir;
       if (wanted("work-precision")) std::cout << run_work_precision(a);
       if (wanted("stability")) std::cout << run_stability_map(a);
       if (wanted("extreme")) std::cout << run_extreme_cases(ex);
       if (wanted("scaling")) std::cout << run_scaling(sp);
       if (wanted("peers")) std::cout << run_peers(sp);
-      if (wanted("analysis")) std::cout << "\n" << run_analysis_bench(*quick, *out);
-      if (*suite != "all") return 0;
+      if (wanted("analysis")) std::cout << "\n" << run_analysis_bench(*quick, dir);
+      if (*suite != "all") return finish();
     }
     std::vector<std::unique_ptr<BenchCase>> cases;
     for (const auto& s : *scenes) {
@@ -182,16 +192,15 @@ Runner add_bench(CLI::App& app) {
       for (const auto& r : render_rows) md << "| " << r.what << " | " << std::fixed << std::setprecision(1) << r.fps << " |\n";
     }
     std::cout << "\n" << md.str();
-    if (!out->empty()) {
-      std::ofstream(*out + "/results.md") << md.str();
+    if (stage) {
+      write_text_file_or_throw(dir + "/results.md", md.str());
       nlohmann::json j = nlohmann::json::array();
       for (const auto& r : rows)
         j.push_back({{"scene", r.scene}, {"method", r.method}, {"springs", r.springs}, {"steps_per_s", r.steps_per_s},
                      {"ns_per_spring", r.ns_per_spring}});
-      std::ofstream(*out + "/results.json") << j.dump(2) << "\n";
-      std::cout << "wrote " << *out << "/results.md and results.json\n";
+      write_text_file_or_throw(dir + "/results.json", j.dump(2) + "\n");
     }
-    return 0;
+    return finish();
   };
 }
 

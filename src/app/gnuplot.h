@@ -9,10 +9,12 @@ namespace physface {
 /// True if a `gnuplot` command can be run.
 bool have_gnuplot();
 
-/// A path as a single-quoted gnuplot string.
-std::string gp_quoted(const std::filesystem::path& p);
+/// A string as a single-quoted gnuplot string (file names inside the scripts).
+std::string gp_quoted(const std::string& s);
 
-/// Runs a gnuplot script; true if gnuplot exited cleanly (its messages are discarded).
-bool run_gnuplot(const std::filesystem::path& script);
+/// Writes `script` to dir/name (throws UsageError if it cannot be written) and runs gnuplot on it
+/// from dir, so the script names its data and its PNG relative to its own directory and still
+/// works after the directory is moved. True if gnuplot exited cleanly (its messages are discarded).
+bool plot_with_gnuplot(const std::filesystem::path& dir, const std::string& name, const std::string& script);
 
 }  // namespace physface

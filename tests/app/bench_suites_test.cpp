@@ -112,6 +112,13 @@ TEST(BenchSuites, AllQuickRunsEverySuiteInOneProcessAndWritesEveryFile) {
     for (const char* f : {"work_precision.png", "stability.png"}) EXPECT_GT(fs::file_size(dir + "/" + f), 10000u) << f;
     EXPECT_NE(read(dir + "/work_precision.gp").find("sprintf('%g', $3)) with labels"), std::string::npos);
     EXPECT_NE(read(dir + "/stability.md").find("![stability map](stability.png)"), std::string::npos);
+    // the scripts name their data and PNG relative to their directory: they run again from there
+    // after the staging directory they were made in has been moved into place
+    EXPECT_NE(read(dir + "/scaling.gp").find("set output 'scaling.png'"), std::string::npos);
+    EXPECT_NE(read(dir + "/stability.gp").find("'stability.csv' using"), std::string::npos);
+    fs::remove(dir + "/scaling.png");
+    EXPECT_EQ(std::system(("cd '" + dir + "' && gnuplot scaling.gp 2>/dev/null").c_str()), 0);
+    EXPECT_TRUE(fs::exists(dir + "/scaling.png"));
   }
   // the refined faces step below their measured explicit limit (refine 0 and 1 in --quick)
   std::ifstream refined(dir + "/stability_refined.csv");
@@ -124,6 +131,33 @@ TEST(BenchSuites, AllQuickRunsEverySuiteInOneProcessAndWritesEveryFile) {
     EXPECT_GT(margin, 1.2) << line;
   }
   EXPECT_EQ(rows, 2);
+}
+
+// -o DIR is checked before anything runs (a full suite takes minutes), DIR appears only when the
+// run has finished (staged next to it, then moved in), and a missing DIR is created
+TEST(BenchSuites, OutputDirectoryIsCheckedFirstAndWrittenOnlyWhenTheRunEnds) {
+  const std::string parent = fresh_dir("output");
+  const std::string file = parent + "/a_file";
+  std::ofstream(file) << "x";
+  const std::string cases[][2] = {
+      {"/proc/physface_bench_test", "cannot create a staging directory"},  // unwritable, also for root
+      {file, "exists and is not a directory"},
+      {parent + "/missing/dir", "does not exist"},
+  };
+  for (const auto& [path, message] : cases) {
+    const CliRun r = run("bench --suite scaling --quick -o " + path);
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find(path + ": "), std::string::npos) << r.output;
+    EXPECT_NE(r.output.find(message), std::string::npos) << r.output;
+    EXPECT_EQ(std::count(r.output.begin(), r.output.end(), '\n'), 1) << r.output;  // nothing ran
+  }
+  const std::string out = parent + "/new";  // does not exist yet
+  const CliRun r = run("bench --suite extreme --quick -o " + out);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(out + "/extreme.csv"));
+  EXPECT_TRUE(fs::exists(out + "/extreme.md"));
+  for (const auto& e : fs::directory_iterator(parent))  // no staging directory or temporary file left
+    EXPECT_TRUE(e.path().filename() == "a_file" || e.path().filename() == "new") << e.path();
 }
 
 TEST(BenchSuites, UnknownSuiteIsAUsageErrorOnOneLine) {

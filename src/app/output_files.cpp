@@ -1,0 +1,99 @@
+// Output files that a failure leaves complete or absent (see output_files.h).
+#include "app/output_files.h"
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+
+namespace physface {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// dir/.NAME<suffix>, appended piece by piece: `"." + std::string&&` trips a false -Wrestrict in
+// GCC 12's libstdc++
+fs::path hidden_sibling(const fs::path& dir, const fs::path& name, const std::string& suffix) {
+  std::string hidden = ".";
+  hidden += name.string();
+  hidden += suffix;
+  return dir / hidden;
+}
+
+}  // namespace
+
+Status write_text_file(const std::string& path, const std::string& text) {
+  const fs::path p(path);
+  const fs::path tmp = hidden_sibling(p.parent_path(), p.filename(), ".tmp" + std::to_string(getpid()));
+  {
+    std::ofstream out(tmp, std::ios::binary);
+    if (!out) return Status::error(path + ": cannot be written");
+    out << text;
+    if (!out) {
+      std::error_code ec;
+      fs::remove(tmp, ec);
+      return Status::error(path + ": write failed");
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, p, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    return Status::error(path + ": cannot be written (" + ec.message() + ")");
+  }
+  return Status::success();
+}
+
+void write_text_file_or_throw(const std::string& path, const std::string& text) {
+  if (Status s = write_text_file(path, text); !s) throw UsageError{s.message};
+}
+
+StagedDirectory::StagedDirectory(const std::string& final_dir) : final_(final_dir) {
+  fs::path p = fs::absolute(final_dir).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  final_ = p.string();
+  const fs::path parent = p.parent_path();
+  std::error_code ec;
+  if (!fs::is_directory(parent, ec)) throw UsageError{final_dir + ": the directory " + parent.string() + " does not exist"};
+  if (access(parent.c_str(), W_OK) != 0) throw UsageError{final_dir + ": the directory " + parent.string() + " is not writable"};
+  if (fs::exists(p, ec) && !fs::is_directory(p, ec)) throw UsageError{final_dir + ": exists and is not a directory"};
+  stage_ = hidden_sibling(parent, p.filename(), ".partial-" + std::to_string(getpid())).string();
+  fs::remove_all(stage_, ec);
+  fs::create_directories(stage_, ec);
+  if (ec) throw UsageError{final_dir + ": cannot create a staging directory (" + ec.message() + ")"};
+}
+
+StagedDirectory::~StagedDirectory() {
+  if (committed_) return;
+  std::error_code ec;
+  fs::remove_all(stage_, ec);
+}
+
+std::string StagedDirectory::path(const std::string& relative) const {
+  const fs::path p = fs::path(stage_) / relative;
+  std::error_code ec;
+  fs::create_directories(p.parent_path(), ec);
+  return p.string();
+}
+
+void StagedDirectory::commit() {
+  std::error_code ec;
+  if (!fs::exists(final_, ec)) {
+    fs::rename(stage_, final_, ec);
+    if (ec) throw UsageError{final_ + ": cannot move the results into place (" + ec.message() + ")"};
+    committed_ = true;
+    return;
+  }
+  // an existing directory: move each staged entry in, replacing what has the same name
+  for (const auto& e : fs::directory_iterator(stage_, ec)) {
+    const fs::path target = fs::path(final_) / e.path().filename();
+    fs::remove_all(target, ec);
+    fs::rename(e.path(), target, ec);
+    if (ec) throw UsageError{target.string() + ": cannot move into place (" + ec.message() + ")"};
+  }
+  fs::remove_all(stage_, ec);
+  committed_ = true;
+}
+
+}  // namespace physface
