@@ -1,14 +1,16 @@
 // info, equilibrium, compare, muscles: the solver from the command line, no GL anywhere.
 #include <nlohmann/json.hpp>
 
+#include <unistd.h>
+
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <iomanip>
 #include <iostream>
 #include <sstream>
 
 #include "app/commands.h"
+#include "app/output_files.h"
 #include "physface/io/mesh_io.h"
 
 namespace physface {
@@ -78,11 +80,19 @@ void print_warnings(const World& world) {
 namespace {
 
 // checks that the output path can be written before any work is done
-void check_output_path(const std::string& path) {
+// an output file's directory exists and is writable (checked before a run, not after it)
+void check_output_directory(const std::string& path) {
   const fs::path p(path);
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw UsageError{path + ": the directory " + dir.string() + " does not exist"};
+  if (access(dir.c_str(), W_OK) != 0) throw UsageError{path + ": the directory " + dir.string() + " is not writable"};
+  if (fs::is_directory(p, ec)) throw UsageError{path + ": is a directory"};
+}
+
+void check_output_path(const std::string& path) {
+  check_output_directory(path);
+  const fs::path p(path);
   bool ok_ext = false;
   std::string ext = p.extension().string();
   for (const auto& e : mesh_output_extensions()) ok_ext = ok_ext || e == ext;
@@ -172,6 +182,7 @@ Runner add_equilibrium(CLI::App& app) {
   sub->add_option("--summary-json", *json, "also write the run summary as JSON here");
   return [args, controls, out, json] {
     check_output_path(*out);
+    if (!json->empty()) check_output_directory(*json);
     const ControlRequest request = controls->request();
     World w;
     load_world_or_throw(*args, &w);
@@ -190,18 +201,24 @@ Runner add_equilibrium(CLI::App& app) {
     }
     if (Status s = write_mesh(*out, surface_positions(w.model, r.state), w.model.surface.triangles); !s)
       throw UsageError{s.message};
-    std::cout << "settled '" << w.scene.name << "' with " << integrator_name(w.scene.sim.integrator) << " (dt "
-              << w.scene.sim.dt << ") in " << sum.steps << " steps, t = " << sum.sim_time << ", wall "
-              << std::fixed << std::setprecision(3) << sum.wall_seconds << " s; residual force "
-              << std::scientific << std::setprecision(2) << sum.final_residual.max_force << ", speed "
-              << sum.final_residual.max_speed << std::defaultfloat << "\nwrote " << *out << "\n";
     if (!json->empty()) {
       nlohmann::json j = {{"scene", w.scene.name}, {"integrator", integrator_name(w.scene.sim.integrator)},
                           {"dt", w.scene.sim.dt}, {"steps", sum.steps}, {"sim_time", sum.sim_time},
                           {"wall_seconds", sum.wall_seconds}, {"max_force", sum.final_residual.max_force},
                           {"max_speed", sum.final_residual.max_speed}, {"output", *out}};
-      std::ofstream(*json) << j.dump(2) << "\n";
+      // the mesh without its summary would be a partial result: both or neither
+      if (Status s = write_text_file(*json, j.dump(2) + "\n"); !s) {
+        std::error_code ec;
+        fs::remove(*out, ec);
+        throw UsageError{s.message + " (" + *out + " removed)"};
+      }
     }
+    std::cout << "settled '" << w.scene.name << "' with " << integrator_name(w.scene.sim.integrator) << " (dt "
+              << w.scene.sim.dt << ") in " << sum.steps << " steps, t = " << sum.sim_time << ", wall "
+              << std::fixed << std::setprecision(3) << sum.wall_seconds << " s; residual force "
+              << std::scientific << std::setprecision(2) << sum.final_residual.max_force << ", speed "
+              << sum.final_residual.max_speed << std::defaultfloat << "\nwrote " << *out << "\n";
+    if (!json->empty()) std::cout << "wrote " << *json << "\n";
     return 0;
   };
 }

@@ -99,6 +99,28 @@ TEST(BadInput, EachGetsOneClearLineExitTwoAndNoOutput) {
   EXPECT_NE(r.output.find("/nonexistent_dir"), std::string::npos) << r.output;
 }
 
+// --summary-json: its directory is checked before the run; the mesh and its summary are written
+// both or neither
+TEST(BadInput, SummaryJsonPathIsCheckedFirstAndWrittenWithTheMesh) {
+  const std::string out = tmp("summary.obj"), json = tmp("summary.json");
+  for (const std::string bad : {"/nonexistent_dir/s.json", "/proc/physface_summary.json"}) {
+    fs::remove(out);
+    const CliRun r = run("equilibrium --scene lattice -o " + out + " --summary-json " + bad);
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find(bad), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(out)) << bad;
+  }
+  fs::remove(json);
+  const CliRun r = run("equilibrium --scene lattice -o " + out + " --summary-json " + json);
+  ASSERT_EQ(r.code, 0) << r.output;
+  ASSERT_TRUE(fs::exists(out));
+  std::ifstream f(json);
+  std::stringstream text;
+  text << f.rdbuf();
+  for (const char* key : {"\"steps\"", "\"max_force\"", "\"integrator\": \"rk2-midpoint\""})
+    EXPECT_NE(text.str().find(key), std::string::npos) << key << "\n" << text.str();
+}
+
 TEST(Info, PrintsNodesSpringsAndElementsPerLayer) {
   const CliRun r = run("info --scene face");
   ASSERT_EQ(r.code, 0) << r.output;
