@@ -6,8 +6,12 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <ctime>
+#include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <sstream>
+#include <thread>
 
 #include "plain_reference.h"
 #include "app/commands.h"
@@ -17,6 +21,7 @@
 #include "app/bench_analysis.h"
 #include "app/face_view.h"
 #include "app/output_files.h"
+#include "physface/sim/forces.h"
 
 namespace physface {
 
@@ -26,6 +31,35 @@ struct BenchCase {
   std::string name;
   World world;
 };
+
+// the first "model name" of /proc/cpuinfo, or "unknown CPU"
+std::string cpu_model() {
+  std::ifstream cpuinfo("/proc/cpuinfo");
+  for (std::string line; std::getline(cpuinfo, line);)
+    if (line.rfind("model name", 0) == 0) {
+      const auto colon = line.find(':');
+      if (colon != std::string::npos && colon + 2 <= line.size()) return line.substr(colon + 2);
+    }
+  return "unknown CPU";
+}
+
+// summary.md's opening: what ran, when and on what (the figures depend on all of it)
+std::string summary_header(const std::string& suite, bool quick) {
+  const std::time_t now = std::time(nullptr);
+  char when[32];
+  std::strftime(when, sizeof when, "%Y-%m-%d %H:%M UTC", std::gmtime(&now));
+  std::ostringstream o;
+  o << "# physface bench --suite " << suite << (quick ? " --quick" : "") << "\n\n"
+    << "Run " << when << " on " << cpu_model() << " (" << std::thread::hardware_concurrency()
+    << " hardware threads); force kernels " << force_kernel_isa() << "; compiled by g++ " << __VERSION__
+#ifdef NDEBUG
+    << " (optimised build)"
+#else
+    << " (debug build: not representative)"
+#endif
+    << ". Each suite's tables follow, as in its own .md file.\n\n";
+  return o.str();
+}
 
 }  // namespace
 
@@ -54,14 +88,20 @@ Runner add_bench(CLI::App& app) {
     std::unique_ptr<StagedDirectory> stage;
     if (!out->empty()) stage = std::make_unique<StagedDirectory>(*out);
     const std::string dir = stage ? stage->staging_dir() : std::string();
+    std::string summary = summary_header(*suite, *quick);
+    auto report = [&](const std::string& md) {
+      std::cout << md;
+      summary += md;
+    };
     auto finish = [&] {
       if (!stage) return 0;
+      write_text_file_or_throw(dir + "/summary.md", summary);
       stage->commit();
       std::cout << "wrote the results into " << stage->final_dir() << "\n";
       return 0;
     };
     if (*suite == "analysis") {
-      std::cout << "\n" << run_analysis_bench(*quick, dir);
+      report("\n## Facial analysis\n\n" + run_analysis_bench(*quick, dir));
       return finish();
     }
     if (*suite != "speed") {
@@ -77,12 +117,12 @@ Runner add_bench(CLI::App& app) {
       ExtremeOptions ex;
       ex.quick = *quick;
       ex.out_dir = dir;
-      if (wanted("work-precision")) std::cout << run_work_precision(a);
-      if (wanted("stability")) std::cout << run_stability_map(a);
-      if (wanted("extreme")) std::cout << run_extreme_cases(ex);
-      if (wanted("scaling")) std::cout << run_scaling(sp);
-      if (wanted("peers")) std::cout << run_peers(sp);
-      if (wanted("analysis")) std::cout << "\n" << run_analysis_bench(*quick, dir);
+      if (wanted("work-precision")) report(run_work_precision(a));
+      if (wanted("stability")) report(run_stability_map(a));
+      if (wanted("extreme")) report(run_extreme_cases(ex));
+      if (wanted("scaling")) report(run_scaling(sp));
+      if (wanted("peers")) report(run_peers(sp));
+      if (wanted("analysis")) report("\n## Facial analysis\n\n" + run_analysis_bench(*quick, dir));
       if (*suite != "all") return finish();
     }
     std::vector<std::unique_ptr<BenchCase>> cases;
@@ -191,7 +231,7 @@ Runner add_bench(CLI::App& app) {
       md << "\n| default face, 512x512, supersample 2 | frames/s |\n|---|---:|\n";
       for (const auto& r : render_rows) md << "| " << r.what << " | " << std::fixed << std::setprecision(1) << r.fps << " |\n";
     }
-    std::cout << "\n" << md.str();
+    report("\n## Solver speed against the plain reference, renderer frames/s\n\n" + md.str());
     if (stage) {
       write_text_file_or_throw(dir + "/results.md", md.str());
       nlohmann::json j = nlohmann::json::array();

@@ -1668,6 +1668,8 @@ const char* force_isa_name(ForceIsa isa) {
 
 }  // namespace detail
 
+const char* force_kernel_isa() { return detail::force_isa_name(detail::active_force_isa()); }
+
 // =====================================================================================================
 // Public force functions
 // =====================================================================================================

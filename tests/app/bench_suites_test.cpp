@@ -107,6 +107,13 @@ TEST(BenchSuites, AllQuickRunsEverySuiteInOneProcessAndWritesEveryFile) {
   for (const char* f : {"work_precision.csv", "stability.csv", "stability_refined.csv", "extreme.csv", "scaling.csv", "peers.csv", "precision.csv",
                         "results.md", "results.json"})
     EXPECT_TRUE(fs::exists(dir + "/" + f)) << f;
+  // summary.md: what ran and on what, then every suite's tables in one document
+  const std::string summary = read(dir + "/summary.md");
+  EXPECT_NE(summary.find("# physface bench --suite all --quick"), std::string::npos) << summary.substr(0, 400);
+  EXPECT_NE(summary.find("hardware threads); force kernels "), std::string::npos) << summary.substr(0, 400);
+  for (const char* heading : {"## Work-precision", "## Stability map", "## Extreme cases", "## Scaling", "## Peers", "## Facial analysis",
+                              "## Solver speed"})
+    EXPECT_NE(summary.find(heading), std::string::npos) << heading;
   // the plots (scripts/setup installs gnuplot): work-precision with every point's dt, the stability map
   if (std::system("command -v gnuplot > /dev/null 2>&1") == 0) {
     for (const char* f : {"work_precision.png", "stability.png"}) EXPECT_GT(fs::file_size(dir + "/" + f), 10000u) << f;

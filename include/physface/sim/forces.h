@@ -30,6 +30,10 @@ struct ForceBuffers {
 };
 ForceBuffers make_force_buffers(const FaceModel& model);
 
+/// The instruction set the SIMD force kernels run on in this process: "avx512", "avx2" or
+/// "scalar" (the best this CPU has, chosen once at run time), for reports.
+const char* force_kernel_isa();
+
 /// g_i of eq. 2: sums every spring's force into f (restoring, so f = -g). One plain pass.
 void add_spring_forces(const FaceModel& model, const Real* x, Real* f);
 
