@@ -236,9 +236,11 @@ std::vector<Cell> find_cells(const FaceModel& m, std::vector<char>& spring_used,
       }
       volume_used[t] = volume_used[p] = 1;
       // the triangle's edges, if still free (either direction: the force does not depend on it, the
-      // kernel orients them a->b, b->c, c->a)
+      // kernel orients them a->b, b->c, c->a); one of rest length 0 stays in the generic lists, since
+      // the kernel reads a zero rest length in an edge slot as "inert"
       for (int k = 0; k < 3; ++k) {
         c.spring[6 + k] = free_spring(pn[k], pn[(k + 1) % 3]);
+        if (c.spring[6 + k] >= 0 && !(m.spring_rest[c.spring[6 + k]] > 0)) c.spring[6 + k] = -1;
         if (c.spring[6 + k] >= 0) spring_used[c.spring[6 + k]] = 1;
       }
       cells.push_back(c);
@@ -420,12 +422,11 @@ ForceLayout build_layout(const FaceModel& m, std::vector<char> spring_used, std:
       for (int a = 0; a < 7; ++a) o[a * B] = off(nodes[a]);
       for (int k = 0; k < 9; ++k) {
         const Index sk = c.spring[k];
-        if (sk < 0) continue;  // an inert edge: "on" stays 0
+        if (sk < 0) continue;  // an inert edge: its rest length stays 0
         row[k * B] = m.spring_rest[sk];
-        if (k >= 6) row[(k + 3) * B] = 1.0;
       }
-      element_terms(t, &row[12 * B], &row[13 * B]);
-      element_terms(p, &row[14 * B], &row[15 * B]);
+      element_terms(t, &row[9 * B], &row[10 * B]);
+      element_terms(p, &row[11 * B], &row[12 * B]);
     }
   }
 

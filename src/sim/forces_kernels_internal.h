@@ -123,13 +123,15 @@ inline void prism_kernel(const ForceLayout& L, const Real* __restrict x4, Real* 
 }
 
 // Spring of a cell from d to the node at d + r (parameter rows at q, q + B, ...): d feels +s r, the
-// other end -s r, added into fd and fx.
+// other end -s r, added into fd and fx. An edge slot of rest length 0 is inert (no cell holds a real
+// edge of rest length 0): its factor is 0, decided from the rest length the kernel loads anyway
+// rather than from a flag row (see ForceLayout::cell_param).
 template <bool Paper>
 PHYSFACE_KERNEL_INLINE P cell_factor(const ForceLayout& L, const Real* __restrict q, int k, const V3& r) {
   constexpr Index B = ForceLayout::kBlock;
   const P rest = load(q + k * B);
   const P s = spring_factor<Paper>(r, rest, P(L.cell_alpha[k]), P(L.cell_beta[k]), P(L.cell_knee_ratio[k]) * rest);
-  return k >= 6 ? s * load(q + (k + 3) * B) : s;  // edges: times 1 or 0 (inert)
+  return k >= 6 ? select_pos(rest, s, P(0.0)) : s;
 }
 template <bool Paper>
 PHYSFACE_KERNEL_INLINE void cell_spring(const ForceLayout& L, const Real* __restrict q, int k, const V3& r, V3& fd,
@@ -176,7 +178,7 @@ inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* _
     if constexpr (kVolume) {  // tetrahedron (a, b, c, d)
       V3 gb, gc, gd;
       const P v6 = tet_grad(Rb, Rc, Rd, gb, gc, gd);
-      const P s = load(q + 12 * B) * (v6 - load(q + 13 * B));
+      const P s = load(q + 9 * B) * (v6 - load(q + 10 * B));
       fb = s * gb, fc = s * gc, fd = s * gd;
     }
     if constexpr (kSprings) {  // d-a, d-b, d-c (a's share comes from the sum at the end)
@@ -193,7 +195,7 @@ inline void cell_kernel(const ForceLayout& L, const Real* __restrict x4, Real* _
     if constexpr (kVolume) {  // prism (a, b, c, fa, fb, fc)
       V3 g[5];
       const P v6 = prism_grad(Rb, Rc, R4, R5, R6, g);
-      const P s = load(q + 14 * B) * (v6 - load(q + 15 * B));
+      const P s = load(q + 11 * B) * (v6 - load(q + 12 * B));
       fb = fmadd(s, g[0], fb), fc = fmadd(s, g[1], fc);
       f4v = s * g[2], f5 = s * g[3], f6 = s * g[4];
     }

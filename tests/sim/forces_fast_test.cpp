@@ -218,6 +218,34 @@ TEST(FastForces, CellsWhoseSpringsDoNotShareTheirRolesClassGoToTheGenericLists) 
   });
 }
 
+TEST(FastForces, EpidermisEdgesOfRestLengthZeroStayInTheGenericLists) {
+  // a cell's edge slot of rest length 0 is inert (the kernels read no flag), so a real edge spring
+  // of rest length 0 (a zero-length spring: force alpha |r|) must not be taken by a cell
+  FaceModel m = face().model;
+  auto generic_springs = [](const ForceLayout& L, Index n_nodes) {
+    Index n = 0;
+    for (Index q = 0; q < L.spring_slots; ++q) n += L.spring_oi[q] / 4 < static_cast<std::uint32_t>(n_nodes);
+    for (Index q = 0; q < L.fan_slots; ++q) n += L.fan_oj[q] / 4 < static_cast<std::uint32_t>(n_nodes);
+    return n;
+  };
+  const Index before = generic_springs(m.force_layout, m.n_nodes);
+  Index zeroed = 0;
+  for (Index k = 0; k < m.n_springs && zeroed < 12; k += 7)
+    if (m.spring_layer[k] == SpringLayer::epidermis) m.spring_rest[k] = 0, m.spring_knee[k] = 0, ++zeroed;
+  ASSERT_EQ(zeroed, 12);
+  build_force_layout(m);
+  EXPECT_EQ(generic_springs(m.force_layout, m.n_nodes), before + zeroed);
+  const Matrix3X x = perturbed(m, 0.05, 9);
+  const Matrix3X target = Matrix3X::Zero(3, static_cast<Index>(m.drives.size()));
+  const Matrix3X ref = reference_static(m, x, target);
+  for_each_isa([&] {
+    Matrix3X f(3, m.n_nodes);
+    ForceBuffers b = make_force_buffers(m);
+    static_forces(m, x.data(), target.data(), f.data(), b);
+    EXPECT_LT(rel_diff(f, ref), 1e-12);
+  });
+}
+
 TEST(FastForces, FaceModelHasAForceLayoutCoveringEverything) {
   const FaceModel& m = face().model;
   ASSERT_TRUE(m.force_layout.matches(m));

@@ -94,17 +94,20 @@ struct ForceLayout {
   AlignedVector<Real> class_alpha, class_beta, class_knee_ratio;
   // cells of the trilayer lattice, gathered once for seven nodes (a b c d fa fb fc): the
   // tetrahedron (a b c d), the prism (a b c fa fb fc), the springs d-a d-b d-c d-fa d-fb d-fc and
-  // the springs a-b b-c c-a along the triangle if no earlier cell took them (else inert slots).
+  // the springs a-b b-c c-a along the triangle if no earlier cell took them (else inert slots, of
+  // rest length 0; an edge of rest length 0 is never taken).
   // Stored in packs of kBlock cells, everything of one pack contiguous so that the kernel reaches
   // it from one pointer at fixed offsets (few live registers, no spills): node slot a (0..6) of
   // cell e at cell_o[(e / kBlock * 7 + a) * kBlock + e % kBlock], row r of its parameters at
   // cell_param[(e / kBlock * kCellRows + r) * kBlock + e % kBlock]: rows 0..8 the rest lengths of
-  // springs 0..8 in the order above, rows 9..11 1 or 0 (the edge springs 6..8 present or inert),
-  // rows 12..15 the tetrahedron's scale and 6 V0, then the prism's. Every cell's spring k has
-  // alpha, beta and knee / rest of cell_alpha[k] etc. (cells that do not fit are left to the
-  // generic lists): 128 bytes of parameters per cell instead of 320, the stream that bounds large
-  // models. Springs and elements in cells are not listed below.
-  static constexpr int kCellRows = 16;
+  // springs 0..8 in the order above, rows 9..12 the tetrahedron's scale and 6 V0, then the
+  // prism's. Every cell's spring k has alpha, beta and knee / rest of cell_alpha[k] etc. (cells
+  // that do not fit are left to the generic lists): 104 bytes of parameters per cell instead of
+  // 320, the stream that bounds large models (an inert edge is told by its zero rest length; with
+  // three rows of on/off flags it was 128 bytes, and the 601k face's one-thread step 4-9% slower;
+  // no change at 151k springs or on the default face). Springs and elements in cells are not
+  // listed below.
+  static constexpr int kCellRows = 13;
   Index cell_slots = 0;
   // models with at least kPrefetchMinNodes nodes, whose position and force buffers (32 bytes per
   // node each) are far beyond the 1 MB L2, have the cell kernel prefetch the next pack's node
