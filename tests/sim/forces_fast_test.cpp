@@ -198,6 +198,19 @@ TEST(OffsetRuns, NeedSeveralSpringsPerNodeSoTheFaceKeepsItsColumnsInTheFans) {
   EXPECT_EQ(test::spring_box(5, 4, 4).force_layout.run_springs, test::spring_box(5, 4, 4).n_springs);
 }
 
+// static_forces of `m` at x (drive targets at the origin) against reference_static, on every
+// instruction-set path
+void expect_static_forces_match_reference(const FaceModel& m, const Matrix3X& x) {
+  const Matrix3X target = Matrix3X::Zero(3, static_cast<Index>(m.drives.size()));
+  const Matrix3X ref = reference_static(m, x, target);
+  for_each_isa([&] {
+    Matrix3X f(3, m.n_nodes);
+    ForceBuffers b = make_force_buffers(m);
+    static_forces(m, x.data(), target.data(), f.data(), b);
+    EXPECT_LT(rel_diff(f, ref), 1e-12);
+  });
+}
+
 TEST(FastForces, CellsWhoseSpringsDoNotShareTheirRolesClassGoToTheGenericLists) {
   // the cells keep one alpha, beta and knee ratio per spring role; a cell with a different spring
   // is left to the fans, plain list, tetrahedra and prisms, and the forces do not change
@@ -207,15 +220,7 @@ TEST(FastForces, CellsWhoseSpringsDoNotShareTheirRolesClassGoToTheGenericLists) 
   build_force_layout(m);
   ASSERT_LT(m.force_layout.cell_slots, cells_before);
   ASSERT_GT(m.force_layout.tet_slots + m.force_layout.prism_slots, 0);
-  const Matrix3X x = perturbed(m, 0.05, 5);
-  const Matrix3X target = Matrix3X::Zero(3, static_cast<Index>(m.drives.size()));
-  const Matrix3X ref = reference_static(m, x, target);
-  for_each_isa([&] {
-    Matrix3X f(3, m.n_nodes);
-    ForceBuffers b = make_force_buffers(m);
-    static_forces(m, x.data(), target.data(), f.data(), b);
-    EXPECT_LT(rel_diff(f, ref), 1e-12);
-  });
+  expect_static_forces_match_reference(m, perturbed(m, 0.05, 5));
 }
 
 TEST(FastForces, EpidermisEdgesOfRestLengthZeroStayInTheGenericLists) {
@@ -235,15 +240,7 @@ TEST(FastForces, EpidermisEdgesOfRestLengthZeroStayInTheGenericLists) {
   ASSERT_EQ(zeroed, 12);
   build_force_layout(m);
   EXPECT_EQ(generic_springs(m.force_layout, m.n_nodes), before + zeroed);
-  const Matrix3X x = perturbed(m, 0.05, 9);
-  const Matrix3X target = Matrix3X::Zero(3, static_cast<Index>(m.drives.size()));
-  const Matrix3X ref = reference_static(m, x, target);
-  for_each_isa([&] {
-    Matrix3X f(3, m.n_nodes);
-    ForceBuffers b = make_force_buffers(m);
-    static_forces(m, x.data(), target.data(), f.data(), b);
-    EXPECT_LT(rel_diff(f, ref), 1e-12);
-  });
+  expect_static_forces_match_reference(m, perturbed(m, 0.05, 9));
 }
 
 TEST(FastForces, FaceModelHasAForceLayoutCoveringEverything) {
