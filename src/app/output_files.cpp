@@ -1,5 +1,6 @@
 // Output files that a failure leaves complete or absent (see output_files.h).
 #include "app/output_files.h"
+#include "physface/io/temporary_file.h"
 
 #include <unistd.h>
 
@@ -10,22 +11,9 @@ namespace physface {
 
 namespace fs = std::filesystem;
 
-namespace {
-
-// dir/.NAME<suffix>, appended piece by piece: `"." + std::string&&` trips a false -Wrestrict in
-// GCC 12's libstdc++
-fs::path hidden_sibling(const fs::path& dir, const fs::path& name, const std::string& suffix) {
-  std::string hidden = ".";
-  hidden += name.string();
-  hidden += suffix;
-  return dir / hidden;
-}
-
-}  // namespace
-
 Status write_text_file(const std::string& path, const std::string& text) {
   const fs::path p(path);
-  const fs::path tmp = hidden_sibling(p.parent_path(), p.filename(), ".tmp" + std::to_string(getpid()));
+  const fs::path tmp = temporary_sibling(p);
   {
     std::ofstream out(tmp, std::ios::binary);
     if (!out) return Status::error(path + ": cannot be written");
@@ -58,7 +46,12 @@ StagedDirectory::StagedDirectory(const std::string& final_dir) : final_(final_di
   if (!fs::is_directory(parent, ec)) throw UsageError{final_dir + ": the directory " + parent.string() + " does not exist"};
   if (access(parent.c_str(), W_OK) != 0) throw UsageError{final_dir + ": the directory " + parent.string() + " is not writable"};
   if (fs::exists(p, ec) && !fs::is_directory(p, ec)) throw UsageError{final_dir + ": exists and is not a directory"};
-  stage_ = hidden_sibling(parent, p.filename(), ".partial-" + std::to_string(getpid())).string();
+  // appended piece by piece (see temporary_sibling)
+  std::string stage_name = ".";
+  stage_name += p.filename().string();
+  stage_name += ".partial-";
+  stage_name += std::to_string(getpid());
+  stage_ = (parent / stage_name).string();
   fs::remove_all(stage_, ec);
   fs::create_directories(stage_, ec);
   if (ec) throw UsageError{final_dir + ": cannot create a staging directory (" + ec.message() + ")"};

@@ -1,10 +1,8 @@
 // PNG and video output for rendered frames, through OpenCV's codecs.
 #include "physface/io/image_io.h"
-
-#include <unistd.h>
+#include "physface/io/temporary_file.h"
 
 #include <algorithm>
-#include <atomic>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -34,19 +32,6 @@ cv::Mat bgr_of(const Image& image) {
 
 fs::path directory_of(const fs::path& path) {
   return path.has_parent_path() ? path.parent_path() : fs::path(".");
-}
-
-// a name no other writer in this process or another one uses at the same time
-fs::path temporary_sibling(const fs::path& path) {
-  static std::atomic<unsigned> counter{0};
-  // appended piece by piece: `"." + std::string&&` trips a false -Wrestrict in GCC 12's libstdc++
-  std::string name = ".";
-  name += path.filename().string();
-  name += ".tmp-";
-  name += std::to_string(::getpid());
-  name += '-';
-  name += std::to_string(counter.fetch_add(1));
-  return directory_of(path) / name;
 }
 
 std::string lower_extension(const fs::path& path) {

@@ -1,4 +1,5 @@
 #include "physface/io/mesh_io.h"
+#include "physface/io/temporary_file.h"
 
 #include <assimp/Exporter.hpp>
 #include <assimp/Importer.hpp>
@@ -164,7 +165,7 @@ Status write_mesh(const std::string& path, const Matrix3X& vertices, const Matri
   if (!fs::is_directory(dir, ec)) return Status::error(path + ": the directory " + dir.string() + " does not exist");
   if (access(dir.c_str(), W_OK) != 0) return Status::error(path + ": the directory " + dir.string() + " is not writable");
 
-  const fs::path tmp = dir / ("." + target.filename().string() + ".tmp" + std::to_string(getpid()) + ext);
+  const fs::path tmp = temporary_sibling(target, ext);
   auto finish = [&]() -> Status {
     std::error_code rc;
     fs::rename(tmp, target, rc);
