@@ -79,8 +79,7 @@ void print_warnings(const World& world) {
 
 namespace {
 
-// checks that the output path can be written before any work is done
-// an output file's directory exists and is writable (checked before a run, not after it)
+// an output file's directory exists and is writable: checked before any work is done
 void check_output_directory(const std::string& path) {
   const fs::path p(path);
   const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
