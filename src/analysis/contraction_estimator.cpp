@@ -377,6 +377,30 @@ Status start_calibration(const EstimatorOptions& options, const std::vector<Feat
 ModelEstimator::ModelEstimator(const FeatureResponse& response, const EstimatorOptions& options)
     : response_(response), options_(options) {
   x_ = Eigen::VectorXd::Zero(static_cast<Index>(response.params.size()) + 3);
+  // identifiability: the largest motion a parameter's full range gives any outline point
+  for (std::size_t p = 0; p < response.params.size(); ++p) {
+    const Real u = response.params[p].upper;
+    Real peak = 0;
+    for (const ResponseContour& c : response.contours)
+      for (Index j = 0; j < c.rest.cols(); ++j)
+        peak = std::max(peak, (c.linear[p].col(j) * u + c.quadratic[p].col(j) * u * u).norm());
+    const Real threshold = options.min_visible * std::max(response.width, response.height);
+    identifiable_.push_back(response.params[p].is_jaw || peak >= threshold);
+  }
+  free_ = identifiable_;
+  for (const std::string& name : options.model_held)
+    if (const Index p = response.find_param(name); p >= 0) free_[static_cast<std::size_t>(p)] = false;
+  for (const EstimatorOptions::Tie& t : options.model_ties) {
+    const Index f = response.find_param(t.follower), l = response.find_param(t.leader);
+    if (f >= 0 && l >= 0 && f != l) ties_.push_back({f, {l, t.ratio}});
+  }
+}
+
+std::vector<std::string> ModelEstimator::unidentifiable() const {
+  std::vector<std::string> out;
+  for (std::size_t p = 0; p < identifiable_.size(); ++p)
+    if (!identifiable_[p]) out.push_back(response_.params[p].name);
+  return out;
 }
 
 Status ModelEstimator::calibrate(const std::vector<FeatureContour>& contours) {
@@ -437,7 +461,12 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
     Eigen::VectorXd lo = lower, hi = upper;
     for (Index p = 0; p < P; ++p)
       if (!active[static_cast<std::size_t>(p)]) lo[p] = hi[p] = std::clamp(0.0, lower[p], upper[p]);
+    // a tied follower is no free parameter: it takes its leader's value times the ratio
+    auto follow = [&](Eigen::VectorXd& x) {
+      for (const auto& [f, lr] : ties_) x[f] = std::clamp(lr.second * x[lr.first], lower[f], upper[f]);
+    };
     x_ = x_.cwiseMax(lo).cwiseMin(hi);
+    follow(x_);
     for (int it = 0; it < options_.gauss_newton_iterations; ++it) {
       std::vector<Real> c(static_cast<std::size_t>(P));
       for (Index p = 0; p < P; ++p) c[static_cast<std::size_t>(p)] = x_[p];
@@ -508,6 +537,13 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
         ss += res[i] * res[i];
       }
       rms = std::sqrt(ss / static_cast<Real>(rows.size()));
+      // ties: the follower's column moves with its leader (chain rule), and drops out of the solve
+      Eigen::VectorXd tlo = lo, thi = hi;
+      for (const auto& [f, lr] : ties_) {
+        A.col(lr.first) += lr.second * A.col(f);
+        A.col(f).setZero();
+        tlo[f] = thi[f] = x_[f];
+      }
       // linearised about x_: minimise |A (x - x_) + r|^2 -> A x ~ A x_ - r
       b += A * x_;
       // ridge and L1 act on the normalised values u = c / range, relative to the mean curvature in u
@@ -526,14 +562,16 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
           mu[p] = sparsity * range * diag[p] + options_.noise_threshold * rms * std::sqrt(diag[p]);
       }
       Eigen::VectorXd x = x_;
-      out.iterations += bounded_least_squares(A, b, lambda, lo, hi, &x, &mu);
+      out.iterations += bounded_least_squares(A, b, lambda, tlo, thi, &x, &mu);
+      follow(x);
       const Real change = (x - x_).cwiseAbs().maxCoeff();
       x_ = x;
       if (change < 1e-6) break;
     }
     return Status::success();
   };
-  std::vector<bool> all(static_cast<std::size_t>(P), true);
+  // every identifiable parameter not held; the others stay at their lower bounds
+  const std::vector<bool>& all = free_;
   if (Status s = pass(options_.sparsity, all); !s) {
     out.status = s;
     return out;
@@ -542,7 +580,8 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
     // relaxed lasso: the L1 pass picks the active muscles, a plain pass refits them without shrinkage
     std::vector<bool> active(static_cast<std::size_t>(P));
     for (Index p = 0; p < P; ++p)
-      active[static_cast<std::size_t>(p)] = response_.params[static_cast<std::size_t>(p)].is_jaw || x_[p] > lower[p];
+      active[static_cast<std::size_t>(p)] =
+          free_[static_cast<std::size_t>(p)] && (response_.params[static_cast<std::size_t>(p)].is_jaw || x_[p] > lower[p]);
     if (Status s = pass(0.0, active); !s) {
       out.status = s;
       return out;

@@ -519,4 +519,69 @@ std::vector<EstimatorOptions::Tie> default_rule_ties(const World& w) {
 }
 
 
+// model ties from the FACS table: two muscles of one side that only one action unit contracts, and
+// always together, in the ratio of their weights (AU 1: the medial frontalis strand follows the inner
+// frontalis; AU 2: the central frontalis follows the outer; AU 4: the procerus follows the right
+// corrugator): the follower takes the leader's value
+std::vector<EstimatorOptions::Tie> facs_model_ties(const World& w) {
+  auto side = [](const std::string& n) {
+    if (n.size() > 5 && n.compare(n.size() - 5, 5, "_left") == 0) return std::string("left");
+    if (n.size() > 6 && n.compare(n.size() - 6, 6, "_right") == 0) return std::string("right");
+    return std::string();
+  };
+  // per muscle: the action units that contract it (directly contracted muscles never tie)
+  std::vector<std::vector<std::size_t>> used_by(static_cast<std::size_t>(w.rig.n_muscles()));
+  std::vector<bool> direct(static_cast<std::size_t>(w.rig.n_muscles()), false);
+  for (std::size_t a = 0; a < w.facs.aus.size(); ++a)
+    for (const MuscleWeight& m : w.facs.aus[a].muscles) used_by[static_cast<std::size_t>(m.muscle)].push_back(a);
+  for (const ExpressionDef& e : w.facs.expressions)
+    for (const MuscleWeight& m : e.muscles) direct[static_cast<std::size_t>(m.muscle)] = true;
+  auto only_in = [&](Index m, std::size_t a) {
+    const auto& u = used_by[static_cast<std::size_t>(m)];
+    return !direct[static_cast<std::size_t>(m)] && u.size() == 1 && u[0] == a;
+  };
+  std::vector<EstimatorOptions::Tie> ties;
+  for (std::size_t a = 0; a < w.facs.aus.size(); ++a) {
+    const auto& ms = w.facs.aus[a].muscles;
+    for (const MuscleWeight& lead : ms) {
+      const std::string& ln = w.rig.names[static_cast<std::size_t>(lead.muscle)];
+      if (side(ln).empty() || lead.weight <= 0 || !only_in(lead.muscle, a)) continue;
+      // the leader is the strongest muscle of its side in the unit
+      bool strongest = true;
+      for (const MuscleWeight& o : ms)
+        if (o.muscle != lead.muscle && side(w.rig.names[static_cast<std::size_t>(o.muscle)]) == side(ln) &&
+            (o.weight > lead.weight || (o.weight == lead.weight && o.muscle < lead.muscle)))
+          strongest = false;
+      if (!strongest) continue;
+      for (const MuscleWeight& f : ms) {
+        const std::string& fn = w.rig.names[static_cast<std::size_t>(f.muscle)];
+        // a midline follower (procerus in AU 4) takes the first side's leader
+        const bool midline = side(fn).empty() && side(ln) == "right";
+        if (f.muscle == lead.muscle || (side(fn) != side(ln) && !midline) || !only_in(f.muscle, a)) continue;
+        ties.push_back({fn, ln, f.weight / lead.weight});
+      }
+    }
+  }
+  return ties;
+}
+
+// the model estimator's vocabulary: the muscles the FACS table's expressions contract (through
+// their action units or directly); the others (the action units no prototype uses: 11, 13, 14, 18,
+// 22) are held at 0, because the make-up contours cannot tell them from the prototypes' muscles at the
+// mouth corners (zygomaticus minor and levator anguli oris beside zygomaticus major)
+std::vector<std::string> muscles_outside_expressions(const World& w) {
+  std::vector<bool> used(static_cast<std::size_t>(w.rig.n_muscles()), false);
+  for (const ExpressionDef& e : w.facs.expressions) {
+    for (const AuWeight& a : e.aus)
+      if (const ActionUnit* au = w.facs.find_au(a.au))
+        for (const MuscleWeight& m : au->muscles) used[static_cast<std::size_t>(m.muscle)] = true;
+    for (const MuscleWeight& m : e.muscles) used[static_cast<std::size_t>(m.muscle)] = true;
+  }
+  std::vector<std::string> out;
+  if (w.facs.expressions.empty()) return out;
+  for (std::size_t m = 0; m < used.size(); ++m)
+    if (!used[m]) out.push_back(w.rig.names[m]);
+  return out;
+}
+
 }  // namespace physface

@@ -172,4 +172,11 @@ Status add_cross_terms(const World& world, const Makeup& makeup, const AnalysisV
 /// side that the same action unit drives, in the table's ratio.
 std::vector<EstimatorOptions::Tie> default_rule_ties(const World& world);
 
+/// Ties for the model estimator: muscles of one side that a single action unit contracts only ever
+/// together, the weaker following the stronger in the ratio of their weights.
+std::vector<EstimatorOptions::Tie> facs_model_ties(const World& world);
+
+/// The muscles no expression of the FACS table contracts: the model estimator holds them at 0.
+std::vector<std::string> muscles_outside_expressions(const World& world);
+
 }  // namespace physface

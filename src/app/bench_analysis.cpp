@@ -99,6 +99,8 @@ std::string run_analysis_bench(bool quick, const std::string& out_dir) {
       EstimatorOptions eo;
       eo.sparsity = 0.04;
       eo.rule_ties = default_rule_ties(q->world);
+      eo.model_ties = facs_model_ties(q->world);
+      eo.model_held = muscles_outside_expressions(q->world);
       ModelEstimator model_est(q->response, eo);
       RuleEstimator rule_est(q->response, eo);
       RefineOptions ro;

@@ -252,6 +252,7 @@ std::vector<FeatureContour> draw_contours_with_mouse(const cv::Mat& frame) {
 struct Accuracy {
   std::string estimator, param;
   double rms = 0, r = 0, max_abs = 0, truth_max = 0;
+  bool identifiable = true;  // false: no tracked contour sees the parameter; it was held at 0
 };
 
 }  // namespace
@@ -550,6 +551,8 @@ Runner add_analyze(CLI::App& app) {
     eo.sparsity = a->sparsity;
     eo.register_first_frame = !known_camera;
     eo.rule_ties = default_rule_ties(w);
+    eo.model_ties = facs_model_ties(w);
+    eo.model_held = muscles_outside_expressions(w);
     ModelEstimator model_est(response, eo);
     RuleEstimator rule_est(response, eo);
     RefineOptions ro;
@@ -718,7 +721,8 @@ Runner add_analyze(CLI::App& app) {
         }
         const bool in_rules = std::find(ruled.begin(), ruled.end(), header[p]) != ruled.end();
         auto add = [&](const std::string& est, const std::vector<Real>& e) {
-          Accuracy acc{est, header[p], rms_error(e, tv), pearson_r(e, tv), 0, tmax};
+          Accuracy acc{est, header[p], rms_error(e, tv), pearson_r(e, tv), 0, tmax,
+                       est != "model" || p >= model_est.free().size() || model_est.free()[p]};
           for (std::size_t i = 0; i < tv.size(); ++i) acc.max_abs = std::max(acc.max_abs, std::abs(e[i] - tv[i]));
           accuracy.push_back(acc);
         };
@@ -765,7 +769,9 @@ Runner add_analyze(CLI::App& app) {
                    {"total", since(t_start)}}},
                  {"snake_factorizations", tracker.snakes().n_factorizations},
                  {"refinement_settles", refine_model.settles() + refine_rules.settles()},
-                 {"rules_estimate", rule_est.estimated()}};
+                 {"rules_estimate", rule_est.estimated()},
+                 {"unidentifiable", model_est.unidentifiable()},
+                 {"not_estimated", eo.model_held}};
     for (const FeatureContour& c : tracker.contours())
       summary["contours"].push_back({{"name", c.name}, {"closed", c.closed}, {"nodes", c.points.cols()}});
     if (!accuracy.empty()) {
@@ -776,7 +782,8 @@ Runner add_analyze(CLI::App& app) {
                        {"rms", x.rms},
                        {"pearson_r", std::isfinite(x.r) ? json(x.r) : json(nullptr)},
                        {"max_abs_error", x.max_abs},
-                       {"truth_max", x.truth_max}});
+                       {"truth_max", x.truth_max},
+                       {"identifiable", x.identifiable}});
       summary["accuracy"] = acc;
     }
     if (Status s = write_text_file(out.path("summary.json"), summary.dump(1) + "\n"); !s) throw UsageError{s.message};
@@ -787,6 +794,16 @@ Runner add_analyze(CLI::App& app) {
               << std::fixed << std::setprecision(1) << "  tracking " << track_fps << " frames/s, with both estimators "
               << table_fps << " frames/s, with " << a->refine << " refinement rounds " << full_fps << " frames/s; "
               << unconverged << " frames with unconverged snakes\n";
+    if (const std::vector<std::string> blind = model_est.unidentifiable(); !blind.empty()) {
+      std::cout << "  not identifiable from the tracked contours (held at 0 by the model estimator):";
+      for (std::size_t k = 0; k < blind.size(); ++k) std::cout << (k ? ", " : " ") << blind[k];
+      std::cout << "\n";
+    }
+    if (!eo.model_held.empty()) {
+      std::cout << "  not estimated (no expression of the FACS table uses them; held at 0):";
+      for (std::size_t k = 0; k < eo.model_held.size(); ++k) std::cout << (k ? ", " : " ") << eo.model_held[k];
+      std::cout << "\n";
+    }
     if (!accuracy.empty()) {
       std::cout << "  accuracy against " << truth_path.string() << " (parameters that move or are estimated to):\n";
       std::cout << "    estimator  parameter                          rms      r     max|e|\n";
@@ -794,7 +811,8 @@ Runner add_analyze(CLI::App& app) {
         if (x.truth_max < 1e-9 && x.max_abs < 0.02) continue;
         std::cout << "    " << std::left << std::setw(10) << x.estimator << " " << std::setw(34) << x.param << std::right
                   << std::setprecision(3) << std::setw(6) << x.rms << " " << std::setw(6)
-                  << (std::isfinite(x.r) ? x.r : std::nan("")) << " " << std::setw(7) << x.max_abs << "\n";
+                  << (std::isfinite(x.r) ? x.r : std::nan("")) << " " << std::setw(7) << x.max_abs
+                  << (x.identifiable ? "" : "  (not identifiable)") << "\n";
       }
     }
     return 0;

@@ -49,7 +49,7 @@ bool settle_or_report(const World& w, const ControlRequest& req, const std::stri
     return false;
   }
   if (Index bad = first_inverted_element(w.model, r->state); bad >= 0) {
-    std::cerr << "physface: " << what << ": volume element " << bad
+    std::cerr << "physface: " << what << ": " << describe_element(w.model, bad)
               << " is inverted at equilibrium; not writing it. Lower the contractions or raise the volume stiffness\n";
     return false;
   }

@@ -194,7 +194,7 @@ Runner add_equilibrium(CLI::App& app) {
       return 3;
     }
     if (Index bad = first_inverted_element(w.model, r.state); bad >= 0) {
-      std::cerr << "physface: scene '" << w.scene.name << "': volume element " << bad
+      std::cerr << "physface: scene '" << w.scene.name << "': " << describe_element(w.model, bad)
                 << " is inverted at equilibrium; not writing it. Lower the contractions or raise the volume stiffness\n";
       return 3;
     }

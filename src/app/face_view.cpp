@@ -54,6 +54,8 @@ FaceView::FaceView(const World& world, const ViewArgs& args) : world_(world) {
   if (Status s = set_view(args.view); !s) throw UsageError{s.message};
   // eyes and teeth need the default face's landmarks
   has_decor_ = default_face_decor(world, &decor_);
+  // brows, lips and lash lines painted on the skin (the default face's landmarks, like the decor)
+  if (has_decor_) markings_ = skin_marking_colours(world.model.surface.vertices, mediapipe_skin_marking_ids(), options_.skin.diffuse);
   Status s;
   renderer_ = Renderer::create("osmesa", &s);
   if (!renderer_) throw UsageError{"cannot start off-screen rendering: " + s.message};
@@ -91,7 +93,8 @@ Status FaceView::draw(const SimState& state, const Controls& controls, Image* ou
     scene.decor = decor_;
     scene.decor.jaw_angle_deg = controls.jaw_deg;
   }
-  SurfaceLayer skin{&positions_, &m.surface.triangles, nullptr, std::nullopt, has_decor_};
+  SurfaceLayer skin{&positions_, &m.surface.triangles, has_decor_ && debug_ == DebugView::none ? &markings_ : nullptr,
+                    std::nullopt, has_decor_};
   if (debug_ == DebugView::strain) {
     // colour each vertex by the largest |strain| of the springs that touch it: blue 0 -> red 0.5+
     std::vector<Real> worst(m.n_surface, 0.0);

@@ -47,6 +47,7 @@ class FaceView {
   Vec3 centre_;
   Real size_ = 1;
   Matrix3X positions_, colours_;
+  Matrix3X markings_;  // skin colours with brows, lips and lash lines (default face)
 };
 
 /// "WxH" -> width, height (16..4096); throws UsageError.

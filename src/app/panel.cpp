@@ -178,7 +178,7 @@ PanelReply Saver::run(const SaveJob& job) {
   }
   if (!cache_.summary.usable()) return fail("not written: " + cache_.summary.message);
   if (Index e = first_inverted_element(world_.model, cache_.state); e >= 0)
-    return fail("not written: volume element " + std::to_string(e) +
+    return fail("not written: " + describe_element(world_.model, e) +
                 " is inverted at equilibrium; lower the contractions");
   if (job.kind == SaveJob::Kind::still) {
     if (Status s = draw_(cache_.state, cache_.controls, job.view, &image); !s) return fail(s.message);

@@ -1,8 +1,10 @@
 #include "physface/app/session.h"
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <ostream>
+#include <sstream>
 
 #include "physface/io/mesh_io.h"
 #include "physface/io/muscle_io.h"
@@ -113,6 +115,29 @@ Index first_inverted_element(const FaceModel& model, const SimState& state) {
     if (v * el.rest_volume <= 0) return static_cast<Index>(e);
   }
   return -1;
+}
+
+std::string describe_element(const FaceModel& model, Index element) {
+  std::ostringstream out;
+  out << "volume element " << element;
+  if (element < 0 || element >= static_cast<Index>(model.volumes.size())) return out.str();
+  const VolumeElement& el = model.volumes[static_cast<std::size_t>(element)];
+  // the surface vertices whose columns hold the element's nodes, so a user can find it on the mesh
+  std::vector<Index> vertices;
+  for (int a = 0; a < el.n_nodes; ++a) {
+    const Index n = el.node[static_cast<std::size_t>(a)];
+    for (Index v = 0; v < model.n_surface; ++v)
+      if ((n == v || model.vertex_fascia[v] == n || model.vertex_bone[v] == n) &&
+          std::find(vertices.begin(), vertices.end(), v) == vertices.end())
+        vertices.push_back(v);
+  }
+  out << " (" << spring_layer_name(static_cast<SpringLayer>(el.layer)) << (el.n_nodes == 4 ? " tetrahedron" : " prism");
+  if (!vertices.empty()) {
+    out << " under surface vertices";
+    for (std::size_t k = 0; k < vertices.size(); ++k) out << (k ? ", " : " ") << vertices[k];
+  }
+  out << ")";
+  return out.str();
 }
 
 }  // namespace physface

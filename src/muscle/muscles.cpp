@@ -204,6 +204,11 @@ Status attach_muscles(const MuscleSetSpec& spec, FaceModel& model, MuscleRig& ri
       rig.unit_disp.col(k++) = e.disp;
     }
   }
+  rig.drive_reach.assign(model.drives.size(), 0.0);
+  for (Index c = 0; c < total; ++c) {
+    Real& reach = rig.drive_reach[static_cast<std::size_t>(rig.drive_id[c])];
+    reach = std::max(reach, rig.unit_disp.col(c).norm());
+  }
   rig.jaw = spec.jaw;
   if (rig.jaw.enabled) rig.jaw.axis.normalize();
   return Status::success();
@@ -226,7 +231,12 @@ void apply_controls(const FaceModel& model, const MuscleRig& rig, const Controls
     const DriveNode& dn = model.drives[d];
     const Vec3 rest = model.node_rest.col(dn.node);
     const Index col = static_cast<Index>(d);
-    const Vec3 disp = s.drive_target.col(col);
+    Vec3 disp = s.drive_target.col(col);
+    // saturation: the summed pull reaches no farther than the strongest single muscle's
+    if (d < rig.drive_reach.size()) {
+      const Real reach = rig.drive_reach[d], norm = disp.norm();
+      if (norm > reach) disp *= reach / norm;
+    }
     if (dn.jaw_weight > 0 && jaw != 0) {
       const Eigen::Matrix3d R = rotation(dn.jaw_weight);
       s.drive_target.col(col) = model.jaw_pivot + R * (rest - model.jaw_pivot) + R * disp;

@@ -136,6 +136,89 @@ FaceFeatureIds mediapipe_face_feature_ids() {
   return ids;
 }
 
+SkinMarkingIds mediapipe_skin_marking_ids() {
+  SkinMarkingIds ids;
+  ids.brow_upper = {std::vector<Index>{70, 63, 105, 66, 107}, std::vector<Index>{300, 293, 334, 296, 336}};
+  ids.brow_lower = {std::vector<Index>{46, 53, 52, 65, 55}, std::vector<Index>{276, 283, 282, 295, 285}};
+  ids.lips_outer_upper = {61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291};
+  ids.lips_outer_lower = {61, 146, 91, 181, 84, 17, 314, 405, 321, 375, 291};
+  ids.lips_inner_upper = {78, 191, 80, 81, 82, 13, 312, 311, 310, 415, 308};
+  ids.lips_inner_lower = {78, 95, 88, 178, 87, 14, 317, 402, 318, 324, 308};
+  ids.upper_lid = {std::vector<Index>{33, 246, 161, 160, 159, 158, 157, 173, 133},
+                   std::vector<Index>{263, 466, 388, 387, 386, 385, 384, 398, 362}};
+  return ids;
+}
+
+namespace {
+
+// the closed polygon (x, y) through `a` and then `b` reversed
+std::vector<Eigen::Vector2d> outline(const Matrix3X& v, const std::vector<Index>& a, const std::vector<Index>& b) {
+  std::vector<Eigen::Vector2d> poly;
+  for (Index id : a) poly.emplace_back(v(0, id), v(1, id));
+  for (auto it = b.rbegin(); it != b.rend(); ++it) poly.emplace_back(v(0, *it), v(1, *it));
+  return poly;
+}
+
+// even-odd rule
+bool inside(const std::vector<Eigen::Vector2d>& poly, const Eigen::Vector2d& p) {
+  bool in = false;
+  for (std::size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    const Eigen::Vector2d &a = poly[i], &b = poly[j];
+    if ((a.y() > p.y()) != (b.y() > p.y()) && p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x())
+      in = !in;
+  }
+  return in;
+}
+
+}  // namespace
+
+Matrix3X skin_marking_colours(const Matrix3X& rest, const SkinMarkingIds& ids, const Vec3& skin) {
+  // reflectances: brow hair, lip vermilion, lash line (multiplied by the lighting like the skin)
+  const Vec3 brow(0.36, 0.25, 0.18), lip(0.74, 0.38, 0.37), lash(0.20, 0.13, 0.10);
+  const Index n = static_cast<Index>(rest.cols());
+  Matrix3X colours(3, n);
+  colours.colwise() = skin;
+  auto valid = [&](const std::vector<Index>& list) {
+    return !list.empty() && std::all_of(list.begin(), list.end(), [&](Index id) { return id >= 0 && id < n; });
+  };
+  std::vector<char> on_contour(static_cast<std::size_t>(n), 0);
+  auto paint_ids = [&](const std::vector<Index>& list, const Vec3& c, Real amount) {
+    for (Index id : list) colours.col(id) = (1 - amount) * colours.col(id) + amount * c;
+  };
+  // lips: inside the outer outline (its vertices included) and not strictly inside the opening
+  if (valid(ids.lips_outer_upper) && valid(ids.lips_outer_lower) && valid(ids.lips_inner_upper) &&
+      valid(ids.lips_inner_lower)) {
+    const auto outer = outline(rest, ids.lips_outer_upper, ids.lips_outer_lower);
+    const auto opening = outline(rest, ids.lips_inner_upper, ids.lips_inner_lower);
+    for (const auto* list : {&ids.lips_outer_upper, &ids.lips_outer_lower, &ids.lips_inner_upper, &ids.lips_inner_lower})
+      for (Index id : *list) on_contour[static_cast<std::size_t>(id)] = 1;
+    for (Index v = 0; v < n; ++v) {
+      const Eigen::Vector2d p(rest(0, v), rest(1, v));
+      if (on_contour[static_cast<std::size_t>(v)] || (inside(outer, p) && !inside(opening, p))) colours.col(v) = lip;
+    }
+  }
+  // brows: the band between the upper and lower brow contours
+  for (int side = 0; side < 2; ++side) {
+    if (!valid(ids.brow_upper[side]) || !valid(ids.brow_lower[side])) continue;
+    const auto band = outline(rest, ids.brow_upper[side], ids.brow_lower[side]);
+    for (Index v = 0; v < n; ++v)
+      if (inside(band, Eigen::Vector2d(rest(0, v), rest(1, v)))) colours.col(v) = brow;
+    // the hair thins toward the band's upper edge; the Gouraud blend carries it one triangle out
+    paint_ids(ids.brow_upper[side], brow, 0.55);
+    paint_ids(ids.brow_lower[side], brow, 0.85);
+  }
+  // lash line: the upper lid margins, corners lighter
+  for (int side = 0; side < 2; ++side) {
+    const auto& lid = ids.upper_lid[side];
+    if (!valid(lid)) continue;
+    for (std::size_t k = 0; k < lid.size(); ++k) {
+      const bool corner = k == 0 || k + 1 == lid.size();
+      colours.col(lid[k]) = (corner ? 0.4 : 0.85) * lash + (corner ? 0.6 : 0.15) * Vec3(colours.col(lid[k]));
+    }
+  }
+  return colours;
+}
+
 FaceDecor make_face_decor(const Matrix3X& rest, const FaceFeatureIds& ids, Status* status) {
   const Index n = static_cast<Index>(rest.cols());
   for (const auto& [list, name] : {std::pair{&ids.right_eye_ring, "right_eye_ring"},
@@ -176,26 +259,30 @@ FaceDecor make_face_decor(const Matrix3X& rest, const FaceFeatureIds& ids, Statu
     const Vec3 middle = 0.5 * (upper[kArcSamples / 2] + lower[kArcSamples / 2]);
     const Real gap = std::max(0.0, upper[kArcSamples / 2].y() - lower[kArcSamples / 2].y());
 
-    // teeth: biting edges a little below the lips' midline, so the parted lips show the upper
-    // incisors and a sliver of the lower ones
+    // teeth: the upper biting edge a third of the lip gap below the upper lip's inner edge, so the
+    // relaxed, parted lips show a sliver of the upper incisors (1-2 mm, as real faces do) and more
+    // as the lips part
     decor.teeth = true;
     decor.tooth_height = kToothHeightPerMouth * mouth_width;
     decor.tooth_depth = kToothDepthPerMouth * mouth_width;
-    const Real upper_edge = middle.y() - 0.25 * gap - 0.01 * mouth_width;
+    const Real upper_edge = upper[kArcSamples / 2].y() - 0.3 * gap;
+    const Real lower_edge = std::min(lower[kArcSamples / 2].y() + 0.08 * gap, upper_edge + kOverbite * mouth_width);
     for (int i = 0; i < kArcSamples; ++i) {
       const Vec3 mid = 0.5 * (upper[i] + lower[i]);
       const Real s = half_width > 0 ? (mid.x() - middle.x()) / half_width : 0.0;
       const Real rise = kArchCurve * mouth_width * s * s;
       const Vec3 u(middle.x() + 0.94 * (mid.x() - middle.x()), upper_edge + rise,
                    mid.z() - (kTeethRecess + kTeethRecessCorners * s * s) * mouth_width);
-      const Vec3 l(middle.x() + 0.90 * (mid.x() - middle.x()), upper_edge + kOverbite * mouth_width + rise,
-                   u.z() - 1.1 * decor.tooth_depth);
+      // the lower row's edge just above the lower lip's inner edge: the relaxed, parted lips show
+      // a dark slit, not teeth (the canonical mesh's mouth rests slightly open)
+      const Vec3 l(middle.x() + 0.90 * (mid.x() - middle.x()), lower_edge + rise, u.z() - 1.1 * decor.tooth_depth);
       decor.upper_teeth_arc.push_back(u);
       decor.lower_teeth_arc.push_back(l);
     }
     // the arch goes on past the mouth corners toward the molars, mostly straight back
+    // (the lower row less far: seen through an open mouth's far corner it would stand out as a tusk)
     for (auto* arc : {&decor.upper_teeth_arc, &decor.lower_teeth_arc}) {
-      const Real reach = kTeethBeyondCorners * mouth_width;
+      const Real reach = (arc == &decor.lower_teeth_arc ? 0.5 : 1.0) * kTeethBeyondCorners * mouth_width;
       const Vec3 left_end = arc->front(), right_end = arc->back();
       const Vec3 left_dir = Vec3(-0.25, 0, -1).normalized(), right_dir = Vec3(0.25, 0, -1).normalized();
       for (int k = 1; k <= 2; ++k) {

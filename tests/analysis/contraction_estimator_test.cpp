@@ -185,6 +185,61 @@ TEST(ModelEstimator, RecoversKnownContractionsAndHeadMotion) {
   }
 }
 
+TEST(ModelEstimator, HoldsAnInvisibleParameterAtZeroAndReportsIt) {
+  // a fourth parameter that moves no outline point (a lid muscle seen by no contour)
+  FeatureResponse fr = toy_response();
+  fr.params.push_back({"lid", 0, 1, false});
+  for (ResponseContour& rc : fr.contours) {
+    rc.linear.push_back(Matrix2X::Zero(2, rc.rest.cols()));
+    rc.quadratic.push_back(Matrix2X::Zero(2, rc.rest.cols()));
+  }
+  // and one that widens the brow by at most 1 px at full range, below 1.4 % of 128 px
+  fr.params.push_back({"faint", 0, 1, false});
+  for (ResponseContour& rc : fr.contours) {
+    Matrix2X faint = Matrix2X::Zero(2, rc.rest.cols());
+    if (rc.name == "brow")
+      for (Index j = 0; j < rc.rest.cols(); ++j) faint(0, j) = (rc.rest(0, j) - 64.0) / 8.0;
+    rc.linear.push_back(faint);
+    rc.quadratic.push_back(Matrix2X::Zero(2, rc.rest.cols()));
+  }
+  EstimatorOptions o;
+  o.corner_deg = 0;
+  ModelEstimator est(fr, o);
+  EXPECT_EQ(est.unidentifiable(), (std::vector<std::string>{"lid", "faint"}));
+  ASSERT_TRUE(est.calibrate(tracked(fr, {0, 0, 0, 0, 0}, Eigen::Vector2d::Zero())).ok);
+  // the faint one does move the frames: an estimator that fitted it would find 0.8
+  const ContractionEstimate e = est.estimate(tracked(fr, {0.3, 0.2, 0.5, 0.0, 0.8}, Eigen::Vector2d::Zero()));
+  ASSERT_TRUE(e.status.ok) << e.status.message;
+  EXPECT_EQ(e.values[3], 0.0);
+  EXPECT_EQ(e.values[4], 0.0);
+  EXPECT_NEAR(e.values[2], 0.5, 0.02);
+}
+
+TEST(ModelEstimator, ATiedFollowerTakesItsLeadersValue) {
+  // "lift" follows "widen" at half its value: the fit has one free parameter for both
+  const FeatureResponse fr = toy_response();
+  EstimatorOptions o;
+  o.corner_deg = 0;
+  o.model_ties = {{"lift", "widen", 0.5}};
+  ModelEstimator est(fr, o);
+  ASSERT_TRUE(est.calibrate(tracked(fr, {0, 0, 0}, Eigen::Vector2d::Zero())).ok);
+  const ContractionEstimate e = est.estimate(tracked(fr, {0.6, 0.3, 0.2}, Eigen::Vector2d::Zero()));
+  ASSERT_TRUE(e.status.ok) << e.status.message;
+  EXPECT_NEAR(e.values[0], 0.6, 0.01);
+  EXPECT_DOUBLE_EQ(e.values[1], 0.5 * e.values[0]);
+  EXPECT_NEAR(e.values[2], 0.2, 0.01);
+  // held muscles stay at 0 whatever the frames show
+  o.model_ties.clear();
+  o.model_held = {"brow"};
+  ModelEstimator held(fr, o);
+  ASSERT_TRUE(held.calibrate(tracked(fr, {0, 0, 0}, Eigen::Vector2d::Zero())).ok);
+  const ContractionEstimate h = held.estimate(tracked(fr, {0.6, 0.3, 0.2}, Eigen::Vector2d::Zero()));
+  ASSERT_TRUE(h.status.ok) << h.status.message;
+  EXPECT_EQ(h.values[2], 0.0);
+  EXPECT_FALSE(held.free()[2]);
+  EXPECT_TRUE(held.identifiable()[2]);
+}
+
 TEST(ModelEstimator, SparsityHoldsAbsentMusclesAtZeroUnderNoise) {
   const FeatureResponse fr = toy_response();
   EstimatorOptions o;

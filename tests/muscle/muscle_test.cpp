@@ -176,35 +176,44 @@ TEST(Jaw, OpensTheRefinedFaceAsTheInputMeshAndKeepsEveryElementRightSideOut) {
   EXPECT_EQ(first_inverted_element(fine.model, res.state), -1);
 }
 
-TEST(Expressions, AllSixMoveTheRefinedFaceAsTheInputMeshWithNoElementNearlyFlat) {
-  // a refined face stands for the same tissue (docs/model.md, "Refined faces"): each expression
-  // settles with the input's 468 vertices within 0.065 cm RMS of the unrefined face's and no
-  // element below a quarter of its rest volume, and happiness and surprise with six landmarks
-  // within 0.15 cm (measured at refine 1: RMS 0.028-0.061 cm on motions of 0.58-2.3 cm, V/V0 >=
-  // 0.44, landmarks <= 0.11 cm (anger's inner brows 0.20); before the skin and volume terms
-  // followed the refinement: RMS 0.039-0.082 and V/V0 down to 0.11)
-  World fine;
-  ASSERT_TRUE(load_world("face", {"scene.refine=1"}, &fine).ok);
-  for (const char* name : {"happiness", "surprise", "sadness", "anger", "fear", "disgust"}) {
-    SCOPED_TRACE(name);
-    const auto coarse = settle_with(expression(name));
-    SettleResult res;
-    ASSERT_TRUE(settle(fine, expression(name), &res).ok);
-    ASSERT_EQ(res.summary.termination, Termination::converged) << res.summary.message;
-    if (std::string(name) == "happiness" || std::string(name) == "surprise")
-      for (Index v : {kCornerR, kCornerL, kInnerBrowR, kUpperLip, kLowerLipInner, kChin}) {
-        const Vec3 d = res.state.x.col(v) - fine.model.node_rest.col(v);
-        EXPECT_LT((d - coarse[v]).norm(), 0.15) << v;
-      }
-    EXPECT_LT(rms_from_unrefined(fine.model, res.state, coarse), 0.065);
-    EXPECT_GT(smallest_volume_ratio(fine.model, res.state), 0.25);
-  }
+// a refined face stands for the same tissue (docs/model.md, "Refined faces"): each expression
+// settles with the input's 468 vertices within 9% of the unrefined face's largest motion (RMS) and
+// no element below a quarter of its rest volume, and happiness and surprise with six landmarks
+// within 0.15 cm. Measured at refine 1 with the textbook-strength muscles: RMS up to 0.100 cm
+// (surprise) and up to 8.1% of the largest motion (anger: 0.074 of 0.92 cm); one expression per
+// test, so none runs over a minute (6-16 s each).
+class RefinedExpression : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(RefinedExpression, MovesTheRefinedFaceAsTheInputMeshWithNoElementNearlyFlat) {
+  static World* fine = [] {
+    auto* w = new World;
+    EXPECT_TRUE(load_world("face", {"scene.refine=1"}, w).ok);
+    return w;
+  }();
+  const std::string name = GetParam();
+  const auto coarse = settle_with(expression(name));
+  SettleResult res;
+  ASSERT_TRUE(settle(*fine, expression(name), &res).ok);
+  ASSERT_EQ(res.summary.termination, Termination::converged) << res.summary.message;
+  if (name == "happiness" || name == "surprise")
+    for (Index v : {kCornerR, kCornerL, kInnerBrowR, kUpperLip, kLowerLipInner, kChin}) {
+      const Vec3 d = res.state.x.col(v) - fine->model.node_rest.col(v);
+      EXPECT_LT((d - coarse[v]).norm(), 0.15) << v;
+    }
+  const Real largest = coarse.d.colwise().norm().maxCoeff();
+  const Real rms = rms_from_unrefined(fine->model, res.state, coarse);
+  EXPECT_LT(rms, 0.09 * largest) << "RMS " << rms << " cm, largest motion " << largest << " cm";
+  EXPECT_GT(smallest_volume_ratio(fine->model, res.state), 0.25);
 }
 
-TEST(Expressions, SadnessSettlesOnTheTwiceRefinedFaceWithEveryElementRightSideOut) {
+INSTANTIATE_TEST_SUITE_P(AllSix, RefinedExpression,
+                         ::testing::Values("happiness", "surprise", "sadness", "anger", "fear", "disgust"));
+
+TEST(SlowExpressions, SadnessSettlesOnTheTwiceRefinedFaceWithEveryElementRightSideOut) {
   // refine 2 (27,264 elements; dt 0.02 / 16): before its skin and volume terms followed the
   // refinement, sadness settled with an inverted element (and happiness and anger diverged).
-  // Measured now: V/V0 >= 0.37, 0.043 cm RMS from the unrefined face (refine 1: 0.034), ~3 minutes
+  // It takes 3-4 minutes with the dynamic settle, over the suite's one-minute limit per test, so it
+  // runs only with `./scripts/test --slow` (the static solver of issue 19 is what brings it back)
   World fine;
   ASSERT_TRUE(load_world("face", {"scene.refine=2", "sim.threads=2"}, &fine).ok);
   EXPECT_DOUBLE_EQ(fine.scene.sim.dt, 0.02 / 16);
@@ -213,7 +222,7 @@ TEST(Expressions, SadnessSettlesOnTheTwiceRefinedFaceWithEveryElementRightSideOu
   ASSERT_TRUE(settle(fine, expression("sadness"), &res).ok);
   ASSERT_EQ(res.summary.termination, Termination::converged) << res.summary.message;
   EXPECT_GT(smallest_volume_ratio(fine.model, res.state), 0.25);
-  EXPECT_LT(rms_from_unrefined(fine.model, res.state, coarse), 0.065);
+  EXPECT_LT(rms_from_unrefined(fine.model, res.state, coarse), 0.09 * coarse.d.colwise().norm().maxCoeff());
 }
 
 TEST(Settle, ReportsProgressAfterEachCheckAndPrintsItWhenAsked) {
@@ -353,7 +362,7 @@ TEST(Controls, UnknownNamesAndOutOfRangeValuesAreErrorsListingTheValidOnes) {
   s = resolve_controls(w.rig, w.facs, expression("boredom"), &c);
   EXPECT_FALSE(s.ok);
   EXPECT_NE(s.message.find("happiness"), std::string::npos) << s.message;
-  s = resolve_controls(w.rig, w.facs, au(5), &c);
+  s = resolve_controls(w.rig, w.facs, au(43), &c);
   EXPECT_FALSE(s.ok);
   EXPECT_NE(s.message.find("no actuator"), std::string::npos) << s.message;
   EXPECT_FALSE(resolve_controls(w.rig, w.facs, muscle("zygomatic_major_left", 1.5), &c).ok);

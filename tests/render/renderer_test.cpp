@@ -392,23 +392,30 @@ TEST(FaceRender, EyeWhitesAndIrisesShowInsideTheEyeOpenings) {
   }
 }
 
-TEST(FaceRender, TeethShowBetweenTheLipsAndTheCavityIsDarkWithoutThem) {
+TEST(FaceRender, RelaxedLipsShowASliverOfTeethOverADarkCavity) {
+  // the relaxed mesh's lips are parted by 5.5 mm: the upper incisors show just under the upper lip
+  // (a third of the gap, as a relaxed face shows 1-2 mm of them) and the rest of the gap is the dark
+  // cavity, not a wall of teeth; without teeth the whole gap is the cavity
   const int size = 384;
   for (const bool teeth : {true, false}) {
     RenderScene scene = face_scene("frontal", true);
     scene.decor.teeth = teeth;
     const Image image = render_ok(scene, options(size));
-    // a point between the inner-lip midpoints 13 (upper) and 14 (lower), nearer the upper lip
-    const Vec3 gap = 0.6 * face().vertices.col(13) + 0.4 * face().vertices.col(14);
-    const cv::Point c = to_point(project_to_pixel(scene.camera, size, size, gap));
-    for (int dx = -6; dx <= 6; dx += 3) {
-      const std::uint8_t* p = image.pixel(c.x + dx, c.y);
-      if (teeth) {
-        EXPECT_GT(luminance(p), 150) << "teeth at dx " << dx;
-      } else {
-        EXPECT_LT(luminance(p), 60) << "cavity at dx " << dx;
-        EXPECT_GE(p[0], p[2]) << "cavity is reddish, not background";
+    const Vec3 upper = face().vertices.col(13), lower = face().vertices.col(14);
+    for (Real dx : {-0.3, 0.0, 0.3}) {  // cm either side of the midline
+      const Vec3 side(dx, 0, 0);
+      // scan down the gap's upper half for the teeth's edge
+      double brightest = 0;
+      for (Real t = 0.05; t <= 0.5; t += 0.05) {
+        const cv::Point c = to_point(project_to_pixel(scene.camera, size, size, (1 - t) * upper + t * lower + side));
+        brightest = std::max(brightest, luminance(image.pixel(c.x, c.y)));
       }
+      const cv::Point mid = to_point(project_to_pixel(scene.camera, size, size, 0.4 * upper + 0.6 * lower + side));
+      const std::uint8_t* p = image.pixel(mid.x, mid.y);
+      if (teeth) EXPECT_GT(brightest, 150) << "a sliver of teeth at dx " << dx;
+      else EXPECT_LT(brightest, 60) << "cavity at dx " << dx;
+      EXPECT_LT(luminance(p), 60) << "the middle of the gap is the cavity, dx " << dx;
+      EXPECT_GE(p[0], p[2]) << "cavity is reddish, not background";
     }
   }
 }

@@ -108,6 +108,13 @@ struct EstimatorOptions {
   /// fit is below this many times the residual noise (rms px) along its response column, so that
   /// weakly visible muscles do not pick up image noise.
   Real noise_threshold = 3.0;
+  /// model estimator: a parameter whose full range moves no outline point by this fraction of the
+  /// image's larger side is not identifiable from the tracked contours (the lid raiser when no
+  /// contour is on the lids): it is held at its lower bound and reported as such, never fitted to
+  /// noise. 0.014 is 3.6 px at 256 x 256, where the default face's lid muscles move the brow
+  /// contours 0.5-1.2 px, the lip protrusion and the buccinator (pulling mostly along the line of
+  /// sight) 2.7-3.1 px, and every other muscle some contour 4-16 px.
+  Real min_visible = 0.014;
   bool estimate_head_rotation = true;
   /// Register the model's outlines to the first frame by a similarity transform (real footage,
   /// a different face or camera). Off when the camera of a synthetic sequence is known exactly.
@@ -125,6 +132,14 @@ struct EstimatorOptions {
     Real ratio = 1;
   };
   std::vector<Tie> rule_ties;
+  /// Model estimator: muscles that the FACS table only ever contracts together in a fixed ratio
+  /// (AU 1: the medial frontalis strand with the inner frontalis). The follower is not a free
+  /// parameter but follows its leader, so two actuators that move the same skin the same way are
+  /// not split at random between them.
+  std::vector<Tie> model_ties;
+  /// Model estimator: parameters held at their lower bounds, outside the estimator's vocabulary
+  /// (the default analysis estimates the muscles the six expressions use, see facs_vocabulary)
+  std::vector<std::string> model_held;
   bool is_valid(std::string* why) const;
 };
 
@@ -176,9 +191,17 @@ class ModelEstimator {
   /// The response as registered to the first frame.
   const FeatureResponse& response() const { return response_; }
   const Similarity2& registration() const { return registration_; }
+  /// Per parameter: false when its full range moves no tracked outline point by min_visible_px.
+  const std::vector<bool>& identifiable() const { return identifiable_; }
+  /// Per parameter: identifiable and not held (options.model_held): the ones the fit moves.
+  const std::vector<bool>& free() const { return free_; }
+  /// The names of the parameters that are not identifiable (held at their lower bounds).
+  std::vector<std::string> unidentifiable() const;
 
  private:
   FeatureResponse response_;  // registered copy
+  std::vector<bool> identifiable_, free_;
+  std::vector<std::pair<Index, std::pair<Index, Real>>> ties_;  // follower -> (leader, ratio)
   EstimatorOptions options_;
   std::vector<std::vector<Real>> offset_;  // per contour, per point: signed distance at calibration
   std::vector<std::vector<Real>> weight_;  // per contour, per point: corner weight

@@ -46,4 +46,8 @@ Matrix3X surface_positions(const FaceModel& model, const SimState& state);
 /// Any inverted volume element in the state (index, or -1): never written out silently.
 Index first_inverted_element(const FaceModel& model, const SimState& state);
 
+/// "volume element 829 (subcutaneous prism under surface vertices 61, 76)": where an element
+/// sits on the mesh, for error messages.
+std::string describe_element(const FaceModel& model, Index element);
+
 }  // namespace physface

@@ -63,6 +63,10 @@ struct MuscleRig {
   std::vector<Index> adr, num;      // per muscle: range in drive_id / unit_disp
   std::vector<Index> drive_id;      // index into model.drives
   Matrix3X unit_disp;               // (3 x total) target displacement at c = 1 (sum_i c_i b_ij s_i m_i)
+  // per drive: the farthest any one muscle takes its target at full contraction. Several muscles
+  // on one node sum (eq. 6), but their pull saturates: the summed displacement is capped at this
+  // reach, so no combination drags the fascia farther than the strongest muscle alone can.
+  std::vector<Real> drive_reach;
   JawSpec jaw;
 
   Index n_muscles() const { return static_cast<Index>(names.size()); }

@@ -53,6 +53,24 @@ struct FaceFeatureIds {
 /// The contours on the MediaPipe 468-vertex canonical face (ids = OBJ `v` order).
 FaceFeatureIds mediapipe_face_feature_ids();
 
+/// Vertex ids of the contours the skin markings are painted from (ids into the rest surface).
+struct SkinMarkingIds {
+  std::array<std::vector<Index>, 2> brow_upper, brow_lower;  // [0] subject's right, [1] left; lateral to medial
+  std::vector<Index> lips_outer_upper, lips_outer_lower;     // corner to corner
+  std::vector<Index> lips_inner_upper, lips_inner_lower;     // corner to corner
+  std::array<std::vector<Index>, 2> upper_lid;               // lid margin, corner to corner
+};
+
+/// The markings' contours on the MediaPipe canonical face.
+SkinMarkingIds mediapipe_skin_marking_ids();
+
+/// Colours painted on the skin that carry expression (issue 18): a darker hair band on each brow,
+/// the lips' red on the vermilion, and a dark lash line along each upper lid margin. One RGB per
+/// surface vertex (3 x n), found at rest in the frontal projection (a vertex inside the brow band,
+/// inside the outer lip outline but not inside the mouth opening, or on a lid margin), so the
+/// markings move with the skin. Vertices made by refinement are painted by the same tests.
+Matrix3X skin_marking_colours(const Matrix3X& rest_surface_vertices, const SkinMarkingIds& ids, const Vec3& skin);
+
 /// Fits eyes, teeth and mouth cavity to a rest surface (3 x n, +y up, face toward +z):
 /// - eyeballs of radius 0.55 x the mean eye width, centred on the line through each ring's
 ///   centroid along the gaze (+z), about one radius behind it: as far forward as possible while
