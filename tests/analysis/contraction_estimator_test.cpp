@@ -193,12 +193,12 @@ TEST(ModelEstimator, HoldsAnInvisibleParameterAtZeroAndReportsIt) {
     rc.linear.push_back(Matrix2X::Zero(2, rc.rest.cols()));
     rc.quadratic.push_back(Matrix2X::Zero(2, rc.rest.cols()));
   }
-  // and one that widens the brow by at most 1 px at full range, below 1.4 % of 128 px
+  // and one that widens the brow by at most 0.5 px at full range, below 0.8 % of 128 px
   fr.params.push_back({"faint", 0, 1, false});
   for (ResponseContour& rc : fr.contours) {
     Matrix2X faint = Matrix2X::Zero(2, rc.rest.cols());
     if (rc.name == "brow")
-      for (Index j = 0; j < rc.rest.cols(); ++j) faint(0, j) = (rc.rest(0, j) - 64.0) / 8.0;
+      for (Index j = 0; j < rc.rest.cols(); ++j) faint(0, j) = (rc.rest(0, j) - 64.0) / 16.0;
     rc.linear.push_back(faint);
     rc.quadratic.push_back(Matrix2X::Zero(2, rc.rest.cols()));
   }

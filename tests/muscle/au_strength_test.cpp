@@ -238,6 +238,20 @@ TEST(Prototypes, LidsNeverCrossAndElementsStayRightSideOut) {
   EXPECT_GT(eyes.lid_gap(true), 1.0);
 }
 
+TEST(Prototypes, LipsMeetButNeverCrossInTheExpressions) {
+  // the relaxed lips are 5.5 mm apart; the chin raiser pushes the lower lip up to the upper one and
+  // the lip pressor presses them together: the lower lip's inner edge stays below the upper's in each
+  // expression and in AU 17 and AU 24 alone. (The lips have no contact with each other: AU 23 + 24 +
+  // 17 all at 2, or anger at emphasis 2, press them past each other by 3-6 mm; docs/muscles.md.)
+  const std::vector<ControlRequest> cases = {aus({{17, 2.0}}), aus({{24, 1.0}}), expression("happiness"),
+                                             expression("sadness"), expression("surprise"), expression("fear"),
+                                             expression("anger"), expression("disgust"), expression("sadness", 2.0)};
+  for (const ControlRequest& r : cases) {
+    const Motions m = motions(r);
+    EXPECT_GT(m.x(1, 13) - m.x(1, 14), 0.0);
+  }
+}
+
 }  // namespace
 }  // namespace physface
 

@@ -109,12 +109,11 @@ struct EstimatorOptions {
   /// weakly visible muscles do not pick up image noise.
   Real noise_threshold = 3.0;
   /// model estimator: a parameter whose full range moves no outline point by this fraction of the
-  /// image's larger side is not identifiable from the tracked contours (the lid raiser when no
+  /// image's larger side is not identifiable from the tracked contours (the lid muscles when no
   /// contour is on the lids): it is held at its lower bound and reported as such, never fitted to
-  /// noise. 0.014 is 3.6 px at 256 x 256, where the default face's lid muscles move the brow
-  /// contours 0.5-1.2 px, the lip protrusion and the buccinator (pulling mostly along the line of
-  /// sight) 2.7-3.1 px, and every other muscle some contour 4-16 px.
-  Real min_visible = 0.014;
+  /// noise. 0.008 is 2 px at 256 x 256, where the default face's lid muscles move the brow contours
+  /// 0.5-1.2 px and every other muscle some contour 2.7-16 px.
+  Real min_visible = 0.008;
   bool estimate_head_rotation = true;
   /// Register the model's outlines to the first frame by a similarity transform (real footage,
   /// a different face or camera). Off when the camera of a synthetic sequence is known exactly.
