@@ -12,29 +12,15 @@
 #include <vector>
 
 #include "physface/app/session.h"
+#include "support/default_face.h"
 
 namespace physface {
 namespace {
 
-const World& face() {
-  static World* w = [] {
-    auto* world = new World;
-    const Status s = load_world("face", {}, world);
-    EXPECT_TRUE(s.ok) << s.message;
-    return world;
-  }();
-  return *w;
-}
+const World& face() { return test::default_face(); }
 
 // surface positions after settling under the request (cm)
-Matrix3X settled(const ControlRequest& r) {
-  SettleResult res;
-  const Status s = settle(face(), r, &res);
-  EXPECT_TRUE(s.ok) << s.message;
-  EXPECT_TRUE(res.summary.usable()) << res.summary.message;
-  EXPECT_LT(first_inverted_element(face().model, res.state), 0);
-  return surface_positions(face().model, res.state);
-}
+Matrix3X settled(const ControlRequest& r) { return test::settled_surface(face(), r); }
 
 ControlRequest aus(std::vector<std::pair<int, Real>> list) {
   ControlRequest r;

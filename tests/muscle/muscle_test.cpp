@@ -10,6 +10,7 @@
 #include <sstream>
 
 #include "physface/app/session.h"
+#include "support/default_face.h"
 #include "physface/io/muscle_io.h"
 #include "physface/sim/forces.h"
 #include "sim/forces_internal.h"
@@ -17,15 +18,7 @@
 namespace physface {
 namespace {
 
-const World& face() {
-  static World* w = [] {
-    auto* world = new World;
-    const Status s = load_world("face", {}, world);
-    EXPECT_TRUE(s.ok) << s.message;
-    return world;
-  }();
-  return *w;
-}
+const World& face() { return test::default_face(); }
 
 // landmark ids (MediaPipe numbering, subject's left = +x)
 constexpr Index kCornerR = 61, kCornerL = 291, kInnerBrowR = 55, kInnerBrowL = 285, kOuterBrowR = 70, kOuterBrowL = 300;
@@ -38,12 +31,7 @@ struct Displacement {
 };
 
 Displacement settle_with(const ControlRequest& r) {
-  SettleResult res;
-  const Status s = settle(face(), r, &res);
-  EXPECT_TRUE(s.ok) << s.message;
-  EXPECT_TRUE(res.summary.usable()) << res.summary.message;
-  EXPECT_LT(first_inverted_element(face().model, res.state), 0);
-  return {surface_positions(face().model, res.state) - face().model.surface.vertices};
+  return {test::settled_surface(face(), r) - face().model.surface.vertices};
 }
 
 // smallest V/V0 over a state's volume elements (below 0: one is inverted)

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "physface/app/session.h"
+#include "support/default_face.h"
 #include "physface/sim/forces.h"
 #include "physface/sim/step.h"
 #include "sim/forces_internal.h"
@@ -17,15 +18,7 @@ namespace {
 
 using detail::ForceIsa;
 
-const World& face() {
-  static World* w = [] {
-    auto* world = new World;
-    const Status s = load_world("face", {}, world);
-    EXPECT_TRUE(s.ok) << s.message;
-    return world;
-  }();
-  return *w;
-}
+const World& face() { return test::default_face(); }
 
 // every node (fixed ones too) moved by up to `amount` in each coordinate, reproducibly
 Matrix3X perturbed(const FaceModel& m, Real amount, unsigned seed) {
