@@ -492,15 +492,17 @@ Status add_cross_terms(const World& w, const Makeup& mk, const AnalysisView& v, 
   return Status::success();
 }
 
+// the subject's side a muscle name ends with ("left", "right"), or "" for a midline muscle
+static std::string muscle_side(const std::string& n) {
+  if (n.size() > 5 && n.compare(n.size() - 5, 5, "_left") == 0) return "left";
+  if (n.size() > 6 && n.compare(n.size() - 6, 6, "_right") == 0) return "right";
+  return "";
+}
+
 // rule ties from the FACS table: a muscle the rules do not read follows a ruled muscle of the same
 // side that the same action unit drives (AU 1: the medial frontalis strand with the inner frontalis)
 std::vector<EstimatorOptions::Tie> default_rule_ties(const World& w) {
   const std::vector<std::string>& ruled = RuleEstimator::paper_muscles();
-  auto side = [](const std::string& n) {
-    if (n.size() > 5 && n.compare(n.size() - 5, 5, "_left") == 0) return std::string("left");
-    if (n.size() > 6 && n.compare(n.size() - 6, 6, "_right") == 0) return std::string("right");
-    return std::string();
-  };
   std::vector<EstimatorOptions::Tie> ties;
   std::vector<std::string> tied;
   for (const ActionUnit& au : w.facs.aus)
@@ -510,7 +512,7 @@ std::vector<EstimatorOptions::Tie> default_rule_ties(const World& w) {
       for (const MuscleWeight& f : au.muscles) {
         const std::string& fn = w.rig.names[static_cast<std::size_t>(f.muscle)];
         if (std::find(ruled.begin(), ruled.end(), fn) != ruled.end()) continue;
-        if (std::find(tied.begin(), tied.end(), fn) != tied.end() || side(fn) != side(ln) || side(fn).empty()) continue;
+        if (std::find(tied.begin(), tied.end(), fn) != tied.end() || muscle_side(fn) != muscle_side(ln) || muscle_side(fn).empty()) continue;
         ties.push_back({fn, ln, f.weight / lead.weight});
         tied.push_back(fn);
       }
@@ -524,11 +526,6 @@ std::vector<EstimatorOptions::Tie> default_rule_ties(const World& w) {
 // frontalis; AU 2: the central frontalis follows the outer; AU 4: the procerus follows the right
 // corrugator): the follower takes the leader's value
 std::vector<EstimatorOptions::Tie> facs_model_ties(const World& w) {
-  auto side = [](const std::string& n) {
-    if (n.size() > 5 && n.compare(n.size() - 5, 5, "_left") == 0) return std::string("left");
-    if (n.size() > 6 && n.compare(n.size() - 6, 6, "_right") == 0) return std::string("right");
-    return std::string();
-  };
   // per muscle: the action units that contract it (directly contracted muscles never tie)
   std::vector<std::vector<std::size_t>> used_by(static_cast<std::size_t>(w.rig.n_muscles()));
   std::vector<bool> direct(static_cast<std::size_t>(w.rig.n_muscles()), false);
@@ -545,19 +542,19 @@ std::vector<EstimatorOptions::Tie> facs_model_ties(const World& w) {
     const auto& ms = w.facs.aus[a].muscles;
     for (const MuscleWeight& lead : ms) {
       const std::string& ln = w.rig.names[static_cast<std::size_t>(lead.muscle)];
-      if (side(ln).empty() || lead.weight <= 0 || !only_in(lead.muscle, a)) continue;
+      if (muscle_side(ln).empty() || lead.weight <= 0 || !only_in(lead.muscle, a)) continue;
       // the leader is the strongest muscle of its side in the unit
       bool strongest = true;
       for (const MuscleWeight& o : ms)
-        if (o.muscle != lead.muscle && side(w.rig.names[static_cast<std::size_t>(o.muscle)]) == side(ln) &&
+        if (o.muscle != lead.muscle && muscle_side(w.rig.names[static_cast<std::size_t>(o.muscle)]) == muscle_side(ln) &&
             (o.weight > lead.weight || (o.weight == lead.weight && o.muscle < lead.muscle)))
           strongest = false;
       if (!strongest) continue;
       for (const MuscleWeight& f : ms) {
         const std::string& fn = w.rig.names[static_cast<std::size_t>(f.muscle)];
         // a midline follower (procerus in AU 4) takes the first side's leader
-        const bool midline = side(fn).empty() && side(ln) == "right";
-        if (f.muscle == lead.muscle || (side(fn) != side(ln) && !midline) || !only_in(f.muscle, a)) continue;
+        const bool midline = muscle_side(fn).empty() && muscle_side(ln) == "right";
+        if (f.muscle == lead.muscle || (muscle_side(fn) != muscle_side(ln) && !midline) || !only_in(f.muscle, a)) continue;
         ties.push_back({fn, ln, f.weight / lead.weight});
       }
     }

@@ -252,7 +252,7 @@ std::vector<FeatureContour> draw_contours_with_mouse(const cv::Mat& frame) {
 struct Accuracy {
   std::string estimator, param;
   double rms = 0, r = 0, max_abs = 0, truth_max = 0;
-  bool identifiable = true;  // false: no tracked contour sees the parameter; it was held at 0
+  bool estimated = true;  // false (model): not identifiable or outside the vocabulary; held at 0
 };
 
 }  // namespace
@@ -783,7 +783,7 @@ Runner add_analyze(CLI::App& app) {
                        {"pearson_r", std::isfinite(x.r) ? json(x.r) : json(nullptr)},
                        {"max_abs_error", x.max_abs},
                        {"truth_max", x.truth_max},
-                       {"identifiable", x.identifiable}});
+                       {"estimated", x.estimated}});
       summary["accuracy"] = acc;
     }
     if (Status s = write_text_file(out.path("summary.json"), summary.dump(1) + "\n"); !s) throw UsageError{s.message};
@@ -812,7 +812,7 @@ Runner add_analyze(CLI::App& app) {
         std::cout << "    " << std::left << std::setw(10) << x.estimator << " " << std::setw(34) << x.param << std::right
                   << std::setprecision(3) << std::setw(6) << x.rms << " " << std::setw(6)
                   << (std::isfinite(x.r) ? x.r : std::nan("")) << " " << std::setw(7) << x.max_abs
-                  << (x.identifiable ? "" : "  (not identifiable)") << "\n";
+                  << (x.estimated ? "" : "  (held at 0)") << "\n";
       }
     }
     return 0;

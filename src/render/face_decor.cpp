@@ -24,7 +24,10 @@ constexpr Real kToothHeightPerMouth = 0.22;
 constexpr Real kToothDepthPerMouth = 0.07;
 constexpr Real kTeethRecess = 0.07;         // biting edge behind the lips' midline, at the centre
 constexpr Real kTeethRecessCorners = 0.06;  // extra recess at the corners (the arch curves back)
-constexpr Real kOverbite = 0.03;            // lower edge above the upper edge, behind it
+constexpr Real kOverbite = 0.03;            // lower edge above the upper edge, behind it (at most)
+constexpr Real kUpperTeethShow = 0.3;       // of the lip gap: upper edge below the upper lip's inner edge
+constexpr Real kLowerTeethShow = 0.08;      // of the lip gap: lower edge above the lower lip's inner edge
+constexpr Real kLowerTeethReach = 0.5;      // the lower row's reach behind the corners, of the upper's
 constexpr Real kArchCurve = 0.03;           // biting edges rise toward the corners
 constexpr Real kTeethBeyondCorners = 0.14;  // the rows continue this far behind the corners
 constexpr int kArcSamples = 21;
@@ -142,10 +145,13 @@ SkinMarkingIds mediapipe_skin_marking_ids() {
   ids.brow_lower = {std::vector<Index>{46, 53, 52, 65, 55}, std::vector<Index>{276, 283, 282, 295, 285}};
   ids.lips_outer_upper = {61, 185, 40, 39, 37, 0, 267, 269, 270, 409, 291};
   ids.lips_outer_lower = {61, 146, 91, 181, 84, 17, 314, 405, 321, 375, 291};
-  ids.lips_inner_upper = {78, 191, 80, 81, 82, 13, 312, 311, 310, 415, 308};
-  ids.lips_inner_lower = {78, 95, 88, 178, 87, 14, 317, 402, 318, 324, 308};
-  ids.upper_lid = {std::vector<Index>{33, 246, 161, 160, 159, 158, 157, 173, 133},
-                   std::vector<Index>{263, 466, 388, 387, 386, 385, 384, 398, 362}};
+  // the mouth opening and the upper lid margins are the decor's contours (each eye ring starts
+  // with its upper lid, canthus to canthus: 9 vertices)
+  const FaceFeatureIds decor = mediapipe_face_feature_ids();
+  ids.lips_inner_upper = decor.upper_inner_lip;
+  ids.lips_inner_lower = decor.lower_inner_lip;
+  ids.upper_lid = {std::vector<Index>(decor.right_eye_ring.begin(), decor.right_eye_ring.begin() + 9),
+                   std::vector<Index>(decor.left_eye_ring.begin(), decor.left_eye_ring.begin() + 9)};
   return ids;
 }
 
@@ -265,8 +271,9 @@ FaceDecor make_face_decor(const Matrix3X& rest, const FaceFeatureIds& ids, Statu
     decor.teeth = true;
     decor.tooth_height = kToothHeightPerMouth * mouth_width;
     decor.tooth_depth = kToothDepthPerMouth * mouth_width;
-    const Real upper_edge = upper[kArcSamples / 2].y() - 0.3 * gap;
-    const Real lower_edge = std::min(lower[kArcSamples / 2].y() + 0.08 * gap, upper_edge + kOverbite * mouth_width);
+    const Real upper_edge = upper[kArcSamples / 2].y() - kUpperTeethShow * gap;
+    const Real lower_edge =
+        std::min(lower[kArcSamples / 2].y() + kLowerTeethShow * gap, upper_edge + kOverbite * mouth_width);
     for (int i = 0; i < kArcSamples; ++i) {
       const Vec3 mid = 0.5 * (upper[i] + lower[i]);
       const Real s = half_width > 0 ? (mid.x() - middle.x()) / half_width : 0.0;
@@ -282,7 +289,7 @@ FaceDecor make_face_decor(const Matrix3X& rest, const FaceFeatureIds& ids, Statu
     // the arch goes on past the mouth corners toward the molars, mostly straight back
     // (the lower row less far: seen through an open mouth's far corner it would stand out as a tusk)
     for (auto* arc : {&decor.upper_teeth_arc, &decor.lower_teeth_arc}) {
-      const Real reach = (arc == &decor.lower_teeth_arc ? 0.5 : 1.0) * kTeethBeyondCorners * mouth_width;
+      const Real reach = (arc == &decor.lower_teeth_arc ? kLowerTeethReach : 1.0) * kTeethBeyondCorners * mouth_width;
       const Vec3 left_end = arc->front(), right_end = arc->back();
       const Vec3 left_dir = Vec3(-0.25, 0, -1).normalized(), right_dir = Vec3(0.25, 0, -1).normalized();
       for (int k = 1; k <= 2; ++k) {

@@ -71,8 +71,9 @@ void check_expression(const std::string& expression) {
     const std::string est = acc["estimator"], param = acc["parameter"];
     const double rms = acc["rms"], max_abs = acc["max_abs_error"], truth_max = acc["truth_max"];
     SCOPED_TRACE(expression + " " + est + " " + param);
-    if (est == "model" && !acc.value("identifiable", true)) {
-      // no tracked contour sees it (the lids): held at 0, reported, and never counted as recovered
+    if (est == "model" && !acc.value("estimated", true)) {
+      // not identifiable (no tracked contour sees the lids) or outside the estimator's vocabulary:
+      // held at 0, reported, and never counted as recovered
       EXPECT_EQ(max_abs, truth_max);
       continue;
     }

@@ -137,7 +137,7 @@ struct EstimatorOptions {
   /// not split at random between them.
   std::vector<Tie> model_ties;
   /// Model estimator: parameters held at their lower bounds, outside the estimator's vocabulary
-  /// (the default analysis estimates the muscles the six expressions use, see facs_vocabulary)
+  /// (the default analysis holds the muscles no expression of the FACS table uses)
   std::vector<std::string> model_held;
   bool is_valid(std::string* why) const;
 };
@@ -190,7 +190,7 @@ class ModelEstimator {
   /// The response as registered to the first frame.
   const FeatureResponse& response() const { return response_; }
   const Similarity2& registration() const { return registration_; }
-  /// Per parameter: false when its full range moves no tracked outline point by min_visible_px.
+  /// Per parameter: false when its full range moves no outline point by min_visible of the image.
   const std::vector<bool>& identifiable() const { return identifiable_; }
   /// Per parameter: identifiable and not held (options.model_held): the ones the fit moves.
   const std::vector<bool>& free() const { return free_; }
