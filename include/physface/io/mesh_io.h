@@ -1,6 +1,7 @@
 #pragma once
-// Surface meshes in and out through assimp. Vertex order: for OBJ the file's `v` order (assimp
-// splits vertices per face corner; we map them back by position), so landmark ids stay valid.
+// Surface meshes in and out. OBJ and PLY are read by the strict readers of mesh_readers.h, every other
+// format by assimp in a child process with a time limit. Vertex order is the file's (for OBJ and PLY
+// its vertex rows; for soups such as STL the first appearance), so landmark ids stay valid.
 #include <string>
 #include <vector>
 
@@ -9,8 +10,9 @@
 
 namespace physface {
 
-/// Reads and validates a triangulated surface (OBJ, PLY, STL, glTF, ... anything assimp reads).
-/// Warnings about repairs are appended to `warnings`.
+/// Reads and validates a triangulated surface (OBJ, PLY; STL, glTF, ... anything assimp reads).
+/// A malformed file of any format gives one error naming the file and the problem, never a crash
+/// or a hang. Warnings about repairs are appended to `warnings`.
 Status read_mesh(const std::string& path, TriMesh* mesh, std::vector<std::string>& warnings);
 
 /// Writes positions with the mesh's triangles through assimp's exporter; the format follows the
