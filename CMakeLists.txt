@@ -28,6 +28,10 @@ find_package(OpenMP)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
+# CHOLMOD (SuiteSparse 5, Debian's libsuitesparse-dev ships no CMake config): the static solver's
+# supernodal Cholesky factorisation
+find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse REQUIRED)
+find_library(CHOLMOD_LIBRARY cholmod REQUIRED)
 
 # where the program finds its data when PHYSFACE_ASSETS is not set
 set(PHYSFACE_ASSET_DIR "${CMAKE_CURRENT_SOURCE_DIR}/assets")
@@ -37,7 +41,8 @@ file(GLOB_RECURSE CORE_SOURCES CONFIGURE_DEPENDS
   src/core/*.cpp src/mesh/*.cpp src/model/*.cpp src/sim/*.cpp src/muscle/*.cpp src/facs/*.cpp)
 add_library(physface_core STATIC ${CORE_SOURCES})
 target_include_directories(physface_core PUBLIC include PRIVATE src)
-target_link_libraries(physface_core PUBLIC Eigen3::Eigen)
+target_link_libraries(physface_core PUBLIC Eigen3::Eigen PRIVATE ${CHOLMOD_LIBRARY})
+target_include_directories(physface_core SYSTEM PRIVATE ${CHOLMOD_INCLUDE_DIR})
 if(OpenMP_CXX_FOUND)
   target_link_libraries(physface_core PUBLIC OpenMP::OpenMP_CXX)
 endif()

@@ -6,13 +6,13 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <deque>
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include "physface/render/face_decor.h"
 #include "physface/sim/forces.h"
+#include "physface/sim/static_solve.h"
 
 namespace physface {
 
@@ -20,115 +20,18 @@ namespace physface {
 
 StaticSettleSummary settle_static(const World& w, const Controls& controls, SimState* state, Real tol_force,
                                   int max_iterations) {
-  const auto t0 = std::chrono::steady_clock::now();
+  apply_controls(w.model, w.rig, controls, *state);
+  StaticOptions options;
+  options.tol_force = tol_force;
+  options.max_iterations = max_iterations;
+  SimScratch scratch = make_scratch(w.model);
+  const StaticSummary s = solve_static_lbfgs(w.model, options, *state, scratch);
   StaticSettleSummary r;
-  const FaceModel& m = w.model;
-  apply_controls(m, w.rig, controls, *state);
-  SimState& s = *state;
-  const std::vector<Index>& mob = m.mobile_nodes;
-  const Index nm = static_cast<Index>(mob.size());
-  const Index n = 3 * nm;
-  ForceBuffers fb = make_force_buffers(m);
-  Matrix3X f(3, m.n_nodes);
-  // diagonal preconditioner: the small-strain stiffness gathered at each node
-  Eigen::VectorXd stiff = Eigen::VectorXd::Zero(m.n_nodes);
-  for (Index k = 0; k < m.n_springs; ++k) {
-    stiff[m.spring_i[k]] += m.spring_alpha[k];
-    stiff[m.spring_j[k]] += m.spring_alpha[k];
-  }
-  for (const DriveNode& d : m.drives) stiff[d.node] += d.stiffness;
-  Eigen::VectorXd dinv(n);
-  for (Index i = 0; i < nm; ++i) dinv.segment<3>(3 * i).setConstant(1.0 / std::max(stiff[mob[i]], 1e-9));
-  auto scatter = [&](const Eigen::VectorXd& x) {
-    for (Index i = 0; i < nm; ++i) s.x.col(mob[i]) = x.segment<3>(3 * i);
-  };
-  // energy and gradient (= minus the static force) at x
-  auto eval = [&](const Eigen::VectorXd& x, Eigen::VectorXd* g) {
-    scatter(x);
-    ++r.evaluations;
-    static_forces(m, s.x.data(), s.drive_target.data(), f.data(), fb);
-    g->resize(n);
-    for (Index i = 0; i < nm; ++i) g->segment<3>(3 * i) = -f.col(mob[i]);
-    return potential_energy(m, s.x.data(), s.drive_target.data());
-  };
-  auto max_force = [&](const Eigen::VectorXd& g) {
-    Real worst = 0;
-    for (Index i = 0; i < nm; ++i) worst = std::max(worst, g.segment<3>(3 * i).norm());
-    return worst;
-  };
-  Eigen::VectorXd x(n), g, xn, gn;
-  for (Index i = 0; i < nm; ++i) x.segment<3>(3 * i) = s.x.col(mob[i]);
-  Real e = eval(x, &g);
-  constexpr int kMemory = 12;
-  std::deque<Eigen::VectorXd> S, Y;
-  std::deque<Real> rho;
-  std::vector<Real> alpha(kMemory);
-  for (int it = 0; it < max_iterations; ++it) {
-    r.max_force = max_force(g);
-    if (r.max_force < tol_force) {
-      r.converged = true;
-      break;
-    }
-    // two-loop recursion with the scaled diagonal as the initial inverse Hessian
-    Eigen::VectorXd q = g;
-    for (int k = static_cast<int>(S.size()) - 1; k >= 0; --k) {
-      alpha[static_cast<std::size_t>(k)] = rho[static_cast<std::size_t>(k)] * S[static_cast<std::size_t>(k)].dot(q);
-      q -= alpha[static_cast<std::size_t>(k)] * Y[static_cast<std::size_t>(k)];
-    }
-    if (!S.empty()) {
-      const Real gamma = S.back().dot(Y.back()) / Y.back().dot(dinv.cwiseProduct(Y.back()));
-      q = gamma * dinv.cwiseProduct(q);
-    } else {
-      q = dinv.cwiseProduct(q);
-    }
-    for (std::size_t k = 0; k < S.size(); ++k) {
-      const Real b = rho[k] * Y[k].dot(q);
-      q += S[k] * (alpha[k] - b);
-    }
-    Eigen::VectorXd d = -q;
-    Real gd = g.dot(d);
-    if (!(gd < 0)) {  // not a descent direction: restart from the preconditioned gradient
-      d = -dinv.cwiseProduct(g);
-      gd = g.dot(d);
-      S.clear();
-      Y.clear();
-      rho.clear();
-    }
-    // backtracking (Armijo) line search
-    Real t = 1, en = e;
-    bool accepted = false;
-    for (int ls = 0; ls < 40; ++ls) {
-      xn = x + t * d;
-      en = eval(xn, &gn);
-      if (en <= e + 1e-4 * t * gd) {
-        accepted = true;
-        break;
-      }
-      t *= 0.5;
-    }
-    if (!accepted) break;
-    Eigen::VectorXd sv = xn - x, yv = gn - g;
-    const Real sy = sv.dot(yv);
-    if (sy > 1e-18) {
-      S.push_back(std::move(sv));
-      Y.push_back(std::move(yv));
-      rho.push_back(1.0 / sy);
-      if (static_cast<int>(S.size()) > kMemory) {
-        S.pop_front();
-        Y.pop_front();
-        rho.pop_front();
-      }
-    }
-    x.swap(xn);
-    g.swap(gn);
-    e = en;
-    r.iterations = it + 1;
-  }
-  r.max_force = max_force(g);
-  r.converged = r.max_force < tol_force;
-  scatter(x);
-  s.v.setZero();
-  r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  r.converged = s.converged();
+  r.iterations = s.iterations;
+  r.evaluations = s.energy_evaluations;
+  r.max_force = s.max_force;
+  r.seconds = s.seconds;
   return r;
 }
 

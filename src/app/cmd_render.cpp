@@ -44,6 +44,7 @@ void check_png_path(const std::string& path) {
 // settles and reports a failure in one line; false if it did not settle
 bool settle_or_report(const World& w, const ControlRequest& req, const std::string& what, SettleResult* r) {
   if (Status s = settle(w, req, r, progress_every(10.0, std::cerr, w)); !s) throw UsageError{s.message};
+  if (!r->note.empty()) std::cerr << "physface: " << what << ": " << r->note << "\n";
   if (!r->summary.usable()) {
     std::cerr << "physface: " << what << ": " << r->summary.message << "\n";
     return false;
@@ -91,7 +92,7 @@ Runner add_render(CLI::App& app) {
     if (!mesh_out->empty())
       if (Status s = write_mesh(*mesh_out, surface_positions(w.model, r.state), w.model.surface.triangles); !s)
         throw UsageError{s.message};
-    std::cout << "settled in " << r.summary.steps << " steps (" << fmt_seconds(r.summary.wall_seconds) << "), wrote "
+    std::cout << "settled in " << settle_work(r) << " (" << fmt_seconds(r.summary.wall_seconds) << "), wrote "
               << *out << (mesh_out->empty() ? "" : " and " + *mesh_out) << "\n";
     return 0;
   };
@@ -331,7 +332,7 @@ Runner add_demo(CLI::App& app) {
       if (!st) throw UsageError{st.message};
       const double draw_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - tdraw).count();
       std::cout << "  " << std::left << std::setw(16) << shot.file << std::right << " settled in " << std::setw(5)
-                << r.summary.steps << " steps (" << fmt_seconds(sim_s) << "), drawn and written in "
+                << settle_work(r) << " (" << fmt_seconds(sim_s) << "), drawn and written in "
                 << fmt_seconds(draw_s) << " -> " << path << "\n";
       tiles.push_back(std::move(image));
       captions.push_back(shot.caption);

@@ -12,6 +12,7 @@
 #include "app/commands.h"
 #include "app/output_files.h"
 #include "physface/io/mesh_io.h"
+#include "physface/sim/forces.h"
 
 namespace physface {
 
@@ -21,6 +22,9 @@ void SceneArgs::add(CLI::App* app) {
   app->add_option("--scene", scene, "built-in scene (face, patch, lattice) or a scene .toml file")->capture_default_str();
   app->add_option("--integrator", integrator,
                   "euler | explicit-euler | symplectic-euler | rk2-midpoint | rk2-heun | rk4 | implicit-euler");
+  app->add_option("--solver", solver,
+                  "static | newton | dynamic: how a still reaches its equilibrium (L-BFGS, Newton-Raphson, or the paper's relaxation)")
+      ->check(CLI::IsMember({"static", "newton", "dynamic"}));
   app->add_option("--dt", dt, "time step (overrides the scene's sim.dt)");
   app->add_option("--set", set, "override a scene value: section.key=value (repeatable)");
   app->add_flag("--verbose", verbose, "print the repairs made to the mesh and lattice");
@@ -29,6 +33,7 @@ void SceneArgs::add(CLI::App* app) {
 std::vector<std::string> SceneArgs::overrides() const {
   std::vector<std::string> o = set;
   if (!integrator.empty()) o.push_back("sim.integrator=\"" + integrator + "\"");
+  if (!solver.empty()) o.push_back("equilibrium.solver=\"" + solver + "\"");
   if (dt != 0) {
     std::ostringstream s;
     s << std::setprecision(17) << "sim.dt=" << dt;
@@ -188,6 +193,7 @@ Runner add_equilibrium(CLI::App& app) {
     print_warnings(w);
     SettleResult r;
     if (Status s = settle(w, request, &r, progress_every(10.0, std::cerr, w)); !s) throw UsageError{s.message};
+    if (!r.note.empty()) std::cerr << "physface: " << r.note << "\n";
     const auto& sum = r.summary;
     if (!sum.usable()) {
       std::cerr << "physface: " << sum.message << "\n";
@@ -201,9 +207,12 @@ Runner add_equilibrium(CLI::App& app) {
     if (Status s = write_mesh(*out, surface_positions(w.model, r.state), w.model.surface.triangles); !s)
       throw UsageError{s.message};
     if (!json->empty()) {
-      nlohmann::json j = {{"scene", w.scene.name}, {"integrator", integrator_name(w.scene.sim.integrator)},
+      nlohmann::json j = {{"scene", w.scene.name}, {"solver", r.note.empty() ? equilibrium_solver_name(r.solver) : "dynamic"},
+                          {"integrator", integrator_name(w.scene.sim.integrator)},
                           {"dt", w.scene.sim.dt}, {"steps", sum.steps}, {"sim_time", sum.sim_time},
+                          {"static_iterations", r.statics.iterations}, {"fell_back", !r.note.empty()},
                           {"wall_seconds", sum.wall_seconds}, {"max_force", sum.final_residual.max_force},
+                          {"energy", potential_energy(w.model, r.state.x.data(), r.state.drive_target.data())},
                           {"max_speed", sum.final_residual.max_speed}, {"output", *out}};
       // the mesh without its summary would be a partial result: both or neither
       if (Status s = write_text_file(*json, j.dump(2) + "\n"); !s) {
@@ -212,11 +221,7 @@ Runner add_equilibrium(CLI::App& app) {
         throw UsageError{s.message + " (" + *out + " removed)"};
       }
     }
-    std::cout << "settled '" << w.scene.name << "' with " << integrator_name(w.scene.sim.integrator) << " (dt "
-              << w.scene.sim.dt << ") in " << sum.steps << " steps, t = " << sum.sim_time << ", wall "
-              << std::fixed << std::setprecision(3) << sum.wall_seconds << " s; residual force "
-              << std::scientific << std::setprecision(2) << sum.final_residual.max_force << ", speed "
-              << sum.final_residual.max_speed << std::defaultfloat << "\nwrote " << *out << "\n";
+    std::cout << "settled '" << w.scene.name << "' " << settle_account(w, r) << "\nwrote " << *out << "\n";
     if (!json->empty()) std::cout << "wrote " << *json << "\n";
     return 0;
   };

@@ -16,11 +16,12 @@ using Runner = std::function<int()>;
 struct SceneArgs {
   std::string scene = "face";
   std::string integrator;
+  std::string solver;  // static | newton | dynamic: how stills settle (equilibrium.solver)
   double dt = 0;
   std::vector<std::string> set;
   bool verbose = false;
   void add(CLI::App* app);
-  /// scene overrides from --integrator, --dt and --set
+  /// scene overrides from --integrator, --solver, --dt and --set
   std::vector<std::string> overrides() const;
 };
 

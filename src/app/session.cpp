@@ -3,12 +3,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iomanip>
 #include <ostream>
 #include <sstream>
 
 #include "physface/io/mesh_io.h"
 #include "physface/io/muscle_io.h"
 #include "physface/sim/forces.h"
+#include "physface/sim/static_solve.h"
 
 namespace physface {
 
@@ -65,27 +67,141 @@ Status load_world(const std::string& scene_name, const std::vector<std::string>&
   return Status::success();
 }
 
+namespace {
+
+// Newton's polish of a static solve: far below any tolerance a user sets, above round-off
+constexpr Real kPolishTolerance = 1e-10;
+
+// the controls scaled by f (muscle contractions and the jaw angle): the load path both solvers follow
+Controls scaled_controls(const Controls& full, Real f) {
+  Controls partial = full;
+  for (auto& c : partial.contraction) c *= f;
+  partial.jaw_deg *= f;
+  return partial;
+}
+
+// the dynamic path: the controls ramp from fraction f0 to 1 over (1 - f0) ramp_time (muscles take
+// time to contract; an instant jump of the targets would overshoot), then the lattice settles
+EquilibriumSummary settle_dynamic(const World& w, const Controls& controls, Real f0, SimState& state, SimScratch& scratch,
+                                  const EquilibriumProgress& progress) {
+  const SimOptions& opt = w.scene.sim;
+  const Real ramp = w.scene.equilibrium.ramp_time * (1 - f0);
+  const auto ramp_steps = static_cast<std::int64_t>(std::ceil(ramp / opt.dt));
+  for (std::int64_t k = 1; k <= ramp_steps; ++k) {
+    const Real f = f0 + (1 - f0) * static_cast<Real>(k) / static_cast<Real>(ramp_steps);
+    apply_controls(w.model, w.rig, scaled_controls(controls, f), state);
+    step(w.model, opt, state, scratch);
+  }
+  apply_controls(w.model, w.rig, controls, state);
+  EquilibriumSummary sum = run_to_equilibrium(w.model, opt, w.scene.equilibrium, w.scene.watchdog, state, scratch, progress);
+  sum.steps += ramp_steps;
+  return sum;
+}
+
+}  // namespace
+
 Status settle(const World& w, const ControlRequest& request, SettleResult* out, const EquilibriumProgress& progress) {
   if (Status s = resolve_controls(w.rig, w.facs, request, &out->controls); !s) return s;
   out->state = make_rest_state(w.model);
   SimScratch scratch = make_scratch(w.model);
-  // the controls ramp in over ramp_time (muscles take time to contract; an instant jump of the
-  // targets would overshoot), then the lattice settles under the full controls
-  const SimOptions& opt = w.scene.sim;
-  const Real ramp = w.scene.equilibrium.ramp_time;
-  const auto ramp_steps = static_cast<std::int64_t>(std::ceil(ramp / opt.dt));
-  for (std::int64_t k = 1; k <= ramp_steps; ++k) {
-    const Real f = static_cast<Real>(k) / static_cast<Real>(ramp_steps);
-    Controls partial = out->controls;
-    for (auto& c : partial.contraction) c *= f;
-    partial.jaw_deg *= f;
-    apply_controls(w.model, w.rig, partial, out->state);
-    step(w.model, opt, out->state, scratch);
+  const EquilibriumOptions& eq = w.scene.equilibrium;
+  out->solver = eq.solver;
+  out->statics = StaticSummary{};
+  out->note.clear();
+  if (eq.solver == EquilibriumSolver::dynamic) {
+    out->summary = settle_dynamic(w, out->controls, 0, out->state, scratch, progress);
+    return Status::success();
   }
-  apply_controls(w.model, w.rig, out->controls, out->state);
-  out->summary = run_to_equilibrium(w.model, opt, w.scene.equilibrium, w.scene.watchdog, out->state, scratch, progress);
-  out->summary.steps += ramp_steps;
+  // newton, lbfgs: load continuation, the controls in load_steps equal increments, each solve warm from the last,
+  // so the solution follows the branch the dynamic ramp follows from rest
+  const auto t0 = std::chrono::steady_clock::now();
+  const bool newton = eq.solver == EquilibriumSolver::newton;
+  StaticSummary& total = out->statics;
+  auto add = [&](const StaticSummary& one) {
+    total.iterations += one.iterations;
+    total.energy_evaluations += one.energy_evaluations;
+    total.shifted += one.shifted;
+    total.projected += one.projected;
+    total.factor_seconds += one.factor_seconds;
+    total.max_force = one.max_force;
+    total.worst_node = one.worst_node;
+    total.stop = one.stop;
+    total.message = one.message;
+  };
+  Real reached = 0;
+  for (int k = 1; k <= eq.load_steps; ++k) {
+    const bool last = k == eq.load_steps;
+    const Real f = static_cast<Real>(k) / eq.load_steps;
+    apply_controls(w.model, w.rig, scaled_controls(out->controls, f), out->state);
+    StaticOptions so;
+    // an intermediate load only starts the next one: a looser tolerance
+    so.tol_force = last ? eq.static_tol_force : 100 * eq.static_tol_force;
+    if (!newton) so.max_iterations = 20000;
+    const StaticSummary one = newton ? solve_static(w.model, so, out->state, scratch)
+                                     : solve_static_lbfgs(w.model, so, out->state, scratch);
+    add(one);
+    if (one.stop == StaticStop::singular)
+      return Status::error("scene '" + w.scene.name + "': " + one.message);
+    if (!one.converged()) {
+      // the dynamic relaxation takes over from the last solved load, and says so
+      out->note = "scene '" + w.scene.name + "': load step " + std::to_string(k) + "/" + std::to_string(eq.load_steps) +
+                  ": " + one.message + "; fell back to dynamic relaxation";
+      out->summary = settle_dynamic(w, out->controls, reached, out->state, scratch, progress);
+      total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return Status::success();
+    }
+    reached = f;
+  }
+  if (!newton) {
+    // L-BFGS ends anywhere in the tolerance ball, which on the face's soft modes is 1e-4 cm wide and
+    // depends on the path (the force kernels' rounding moves it); a few Newton steps from there
+    // converge quadratically to the minimum itself, so stills agree to round-off on every CPU
+    const SimState before = out->state;
+    StaticOptions polish;
+    polish.tol_force = kPolishTolerance;
+    polish.max_iterations = 8;
+    const StaticSummary p = solve_static(w.model, polish, out->state, scratch);
+    total.factor_seconds += p.factor_seconds;
+    if (p.converged()) {
+      total.polish_iterations = p.iterations;
+      total.max_force = p.max_force;
+      total.message = p.message;
+    } else {
+      out->state = before;  // the L-BFGS solution stands; it met the tolerance
+    }
+  }
+  total.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EquilibriumSummary& sum = out->summary;
+  sum = EquilibriumSummary{};
+  sum.termination = Termination::converged;
+  sum.wall_seconds = total.seconds;
+  sum.final_residual = residual(w.model, out->state, scratch);
+  sum.message = total.message;
   return Status::success();
+}
+
+std::string settle_work(const SettleResult& r) {
+  if (r.solver != EquilibriumSolver::dynamic && r.note.empty())
+    return std::to_string(r.statics.iterations) + " " + equilibrium_solver_name(r.solver) + " iterations";
+  return std::to_string(r.summary.steps) + " steps";
+}
+
+std::string settle_account(const World& w, const SettleResult& r) {
+  std::ostringstream o;
+  const EquilibriumSummary& sum = r.summary;
+  if (r.solver != EquilibriumSolver::dynamic && r.note.empty()) {
+    o << "with " << equilibrium_solver_name(r.solver) << " in " << r.statics.iterations << " iterations (" << w.scene.equilibrium.load_steps
+      << " load steps";
+    if (r.statics.polish_iterations) o << ", then " << r.statics.polish_iterations << " Newton";
+    o << "), wall " << std::fixed << std::setprecision(3) << r.statics.seconds << " s; residual force "
+      << std::scientific << std::setprecision(2) << sum.final_residual.max_force;
+    return o.str();
+  }
+  o << "with " << integrator_name(w.scene.sim.integrator) << " (dt " << w.scene.sim.dt << ") in " << sum.steps
+    << " steps, t = " << sum.sim_time << ", wall " << std::fixed << std::setprecision(3) << sum.wall_seconds
+    << " s; residual force " << std::scientific << std::setprecision(2) << sum.final_residual.max_force << ", speed "
+    << sum.final_residual.max_speed;
+  return o.str();
 }
 
 EquilibriumProgress progress_every(double seconds, std::ostream& out, const World& w) {

@@ -165,6 +165,12 @@ Status load_scene(const std::string& name_or_path, const std::vector<std::string
       e.max_time = t.real("max_time", e.max_time, 0.0, 1e7, true);
       e.check_every = t.integer("check_every", e.check_every, 1, 100000);
       e.ramp_time = t.real("ramp_time", e.ramp_time, 0.0, 1e4);
+      const std::string solver = t.string("solver", "static", {"static", "newton", "dynamic"});
+      e.solver = solver == "newton"  ? EquilibriumSolver::newton
+               : solver == "dynamic" ? EquilibriumSolver::dynamic
+                                     : EquilibriumSolver::lbfgs;
+      e.load_steps = static_cast<int>(t.integer("load_steps", e.load_steps, 1, 1000));
+      e.static_tol_force = t.real("static_tol_force", e.static_tol_force, 0.0, {}, true);
       t.done();
     }
     {

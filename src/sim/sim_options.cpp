@@ -60,12 +60,23 @@ bool SimOptions::is_valid(std::string* why) const {
   return false;
 }
 
+const char* equilibrium_solver_name(EquilibriumSolver solver) {
+  switch (solver) {
+    case EquilibriumSolver::dynamic: return "dynamic";
+    case EquilibriumSolver::newton: return "newton";
+    case EquilibriumSolver::lbfgs: return "static";
+  }
+  return "?";
+}
+
 bool EquilibriumOptions::is_valid(std::string* why) const {
   std::ostringstream msg;
   if (!(tol_speed > 0)) msg << "tol_speed must be > 0 (got " << tol_speed << ")";
   else if (!(tol_force > 0)) msg << "tol_force must be > 0 (got " << tol_force << ")";
   else if (!(max_time > 0) || !std::isfinite(max_time)) msg << "max_time must be > 0 (got " << max_time << ")";
   else if (check_every < 1) msg << "check_every must be >= 1 (got " << check_every << ")";
+  else if (load_steps < 1 || load_steps > 1000) msg << "load_steps must lie in 1..1000 (got " << load_steps << ")";
+  else if (!(static_tol_force > 0)) msg << "static_tol_force must be > 0 (got " << static_tol_force << ")";
   if (msg.str().empty()) return true;
   if (why) *why = msg.str();
   return false;

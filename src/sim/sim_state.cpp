@@ -1,6 +1,6 @@
 #include "physface/sim/sim_state.h"
 
-#include "sim/implicit_internal.h"
+#include "sim/tangent_internal.h"
 
 namespace physface {
 
@@ -24,21 +24,21 @@ SimScratch make_scratch(const FaceModel& model) {
 
 SimScratch::SimScratch(SimScratch&& o) noexcept
     : f(std::move(o.f)), a0(std::move(o.a0)), a1(std::move(o.a1)), a2(std::move(o.a2)), a3(std::move(o.a3)),
-      x1(std::move(o.x1)), v1(std::move(o.v1)), springs(std::move(o.springs)), implicit(o.implicit) {
-  o.implicit = nullptr;
+      x1(std::move(o.x1)), v1(std::move(o.v1)), springs(std::move(o.springs)), tangent(o.tangent) {
+  o.tangent = nullptr;
 }
 
 SimScratch& SimScratch::operator=(SimScratch&& o) noexcept {
   if (this != &o) {
-    delete implicit;
+    delete tangent;
     f = std::move(o.f); a0 = std::move(o.a0); a1 = std::move(o.a1); a2 = std::move(o.a2); a3 = std::move(o.a3);
     x1 = std::move(o.x1); v1 = std::move(o.v1); springs = std::move(o.springs);
-    implicit = o.implicit;
-    o.implicit = nullptr;
+    tangent = o.tangent;
+    o.tangent = nullptr;
   }
   return *this;
 }
 
-SimScratch::~SimScratch() { delete implicit; }
+SimScratch::~SimScratch() { delete tangent; }
 
 }  // namespace physface

@@ -9,7 +9,7 @@
 
 #include "physface/sim/forces.h"
 #include "sim/forces_internal.h"
-#include "sim/implicit_internal.h"
+#include "sim/tangent_internal.h"
 #include "sim/volume_internal.h"
 
 namespace physface {
@@ -30,126 +30,20 @@ void accel(const FaceModel& model, const SimState& s, const Matrix3X& x, const M
 // K = -df/dx from springs (geometric part clamped to stay positive semi-definite), volume terms
 // (Gauss-Newton part k_v/|V0| g g^T) and drives; the system is symmetric positive definite.
 
-ImplicitCache* build_cache(const FaceModel& model) {
-  auto* c = new ImplicitCache;
-  c->model = &model;
-  c->dof_of_node.assign(model.n_nodes, -1);
-  for (Index n : model.mobile_nodes) {
-    c->dof_of_node[n] = c->n_dofs;
-    c->n_dofs += 3;
-  }
-  std::vector<Eigen::Triplet<Real>> trip;
-  auto block = [&](Index p, Index q) {
-    const Index dp = c->dof_of_node[p], dq = c->dof_of_node[q];
-    if (dp < 0 || dq < 0) return;
-    for (int r = 0; r < 3; ++r)
-      for (int col = 0; col < 3; ++col) trip.emplace_back(dp + r, dq + col, 0.0);
-  };
-  for (Index n : model.mobile_nodes) block(n, n);
-  for (Index k = 0; k < model.n_springs; ++k) {
-    block(model.spring_i[k], model.spring_j[k]);
-    block(model.spring_j[k], model.spring_i[k]);
-  }
-  for (const auto& e : model.volumes)
-    for (int a = 0; a < e.n_nodes; ++a)
-      for (int b = 0; b < e.n_nodes; ++b) block(e.node[a], e.node[b]);
-  c->A.resize(c->n_dofs, c->n_dofs);
-  c->A.setFromTriplets(trip.begin(), trip.end());
-  c->A.makeCompressed();
-  auto offset = [&](Index p, Index q) -> int {
-    const Index dp = c->dof_of_node[p], dq = c->dof_of_node[q];
-    if (dp < 0 || dq < 0) return -1;
-    return static_cast<int>(&c->A.coeffRef(dp, dq) - c->A.valuePtr());
-  };
-  // the 9 entries of a block are not contiguous in column storage: store the (0,0) offset of each
-  // column; rows within a column are contiguous because the block's 3 rows are consecutive dofs
-  c->diag_block.assign(model.n_nodes, -1);
-  for (Index n : model.mobile_nodes) c->diag_block[n] = offset(n, n);
-  c->spring_block.resize(model.n_springs);
-  for (Index k = 0; k < model.n_springs; ++k) {
-    const Index i = model.spring_i[k], j = model.spring_j[k];
-    c->spring_block[k] = {offset(i, i), offset(j, j), offset(i, j), offset(j, i)};
-  }
-  c->volume_block.resize(model.volumes.size());
-  for (std::size_t v = 0; v < model.volumes.size(); ++v) {
-    const auto& e = model.volumes[v];
-    for (int a = 0; a < e.n_nodes; ++a)
-      for (int b = 0; b < e.n_nodes; ++b) c->volume_block[v].push_back(offset(e.node[a], e.node[b]));
-  }
-  c->rhs.setZero(c->n_dofs);
-  c->dv.setZero(c->n_dofs);
-  return c;
-}
-
-// adds a 3x3 block B (times s) at the block whose (0,0) entry is at `off`
-inline void add_block(ImplicitCache& c, int off, const Eigen::Matrix3d& B, Real s, Index col_dof) {
-  if (off < 0) return;
-  Real* val = c.A.valuePtr();
-  const int* outer = c.A.outerIndexPtr();
-  // column col_dof holds rows r0..r0+2 contiguously at off; next columns start at their own offset
-  const int col0_start = outer[col_dof];
-  const int rel = off - col0_start;
-  for (int col = 0; col < 3; ++col) {
-    const int base = outer[col_dof + col] + rel;
-    for (int r = 0; r < 3; ++r) val[base + r] += s * B(r, col);
-  }
-}
-
 void implicit_euler_step(const FaceModel& model, const SimOptions& opt, SimState& s, SimScratch& scr) {
-  if (!scr.implicit) scr.implicit = build_cache(model);
-  ImplicitCache& c = *scr.implicit;
+  if (!scr.tangent) scr.tangent = build_tangent_cache(model);
+  TangentCache& c = *scr.tangent;
   const Real h = opt.dt;
   const Real* x = s.x.data();
   std::fill(c.A.valuePtr(), c.A.valuePtr() + c.A.nonZeros(), 0.0);
   // mass and damping on the diagonal
   for (Index n : model.mobile_nodes) {
     const Eigen::Matrix3d D = (model.node_mass[n] + h * model.node_damping[n]) * Eigen::Matrix3d::Identity();
-    add_block(c, c.diag_block[n], D, 1.0, c.dof_of_node[n]);
+    add_tangent_block(c, c.diag_block[n], D, 1.0, c.dof_of_node[n]);
   }
-  // spring stiffness
+  // stiffness: springs, volume (Gauss-Newton) and drives, times h^2
   const Real h2 = h * h;
-  for (Index k = 0; k < model.n_springs; ++k) {
-    const Index i = model.spring_i[k], j = model.spring_j[k];
-    const Vec3 r(x[3 * j] - x[3 * i], x[3 * j + 1] - x[3 * i + 1], x[3 * j + 2] - x[3 * i + 2]);
-    const Real len = r.norm();
-    if (len <= 0) continue;
-    const Real e = len - model.spring_rest[k];
-    const bool high = e > model.spring_knee[k];
-    const Real slope = high ? model.spring_beta[k] : model.spring_alpha[k];
-    const Real tension = biphasic_tension(e, model.spring_alpha[k], model.spring_beta[k], model.spring_knee[k],
-                                          model.spring_law);
-    const Vec3 u = r / len;
-    const Eigen::Matrix3d uu = u * u.transpose();
-    const Real geo = std::max<Real>(tension / len, 0.0);  // clamp: compressed springs would make K indefinite
-    const Eigen::Matrix3d B = slope * uu + geo * (Eigen::Matrix3d::Identity() - uu);
-    const auto& off = c.spring_block[k];
-    add_block(c, off[0], B, h2, c.dof_of_node[i] >= 0 ? c.dof_of_node[i] : 0);
-    add_block(c, off[1], B, h2, c.dof_of_node[j] >= 0 ? c.dof_of_node[j] : 0);
-    add_block(c, off[2], B, -h2, c.dof_of_node[j] >= 0 ? c.dof_of_node[j] : 0);
-    add_block(c, off[3], B, -h2, c.dof_of_node[i] >= 0 ? c.dof_of_node[i] : 0);
-  }
-  // volume stiffness (Gauss-Newton)
-  for (std::size_t v = 0; v < model.volumes.size(); ++v) {
-    const auto& e = model.volumes[v];
-    Vec3 p[6], g[6];
-    for (int a = 0; a < e.n_nodes; ++a) p[a] = Vec3(x[3 * e.node[a]], x[3 * e.node[a] + 1], x[3 * e.node[a] + 2]);
-    if (e.n_nodes == 4) volume::tet(p, g);
-    else volume::prism(p, g);
-    Eigen::Matrix<Real, 3, 6> G;
-    for (int a = 0; a < e.n_nodes; ++a) G.col(a) = g[a];
-    const Real w = e.stiffness / std::abs(e.rest_volume);
-    for (int a = 0; a < e.n_nodes; ++a)
-      for (int b = 0; b < e.n_nodes; ++b) {
-        const int off = c.volume_block[v][a * e.n_nodes + b];
-        if (off < 0) continue;
-        const Eigen::Matrix3d B = G.col(a) * G.col(b).transpose();
-        add_block(c, off, B, h2 * w, c.dof_of_node[e.node[b]]);
-      }
-  }
-  // drives
-  for (const DriveNode& d : model.drives)
-    if (c.dof_of_node[d.node] >= 0)
-      add_block(c, c.diag_block[d.node], d.stiffness * Eigen::Matrix3d::Identity(), h2, c.dof_of_node[d.node]);
+  add_tangent(model, x, c, h2);
 
   // right-hand side h (f - Gamma v - h K v)
   static_forces(model, x, s.drive_target.data(), scr.f.data(), scr.springs);

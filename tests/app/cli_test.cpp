@@ -132,7 +132,7 @@ TEST(Info, PrintsNodesSpringsAndElementsPerLayer) {
 TEST(Watchdog, DivergenceIsReportedAndNothingIsWritten) {
   const std::string out = tmp("diverged.obj");
   fs::remove(out);
-  const CliRun r = run("equilibrium --scene lattice --integrator explicit-euler --dt 2.0 -o " + out);
+  const CliRun r = run("equilibrium --scene lattice --solver dynamic --integrator explicit-euler --dt 2.0 -o " + out);
   EXPECT_EQ(r.code, 3) << r.output;
   EXPECT_NE(r.output.find("diverged"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("smaller dt"), std::string::npos) << r.output;
@@ -196,3 +196,40 @@ TEST(Bench, QuickRunWritesItsTables) {
 }
 
 }  // namespace
+
+namespace {
+
+std::string read_all(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+}  // namespace
+
+// the static solve (the default), Newton and a tightly converged dynamic relaxation find one equilibrium
+TEST(Solver, StaticNewtonAndATightDynamicSettleAgree) {
+  const std::string s = tmp("anger_static.obj"), n = tmp("anger_newton.obj"), d = tmp("anger_tight.obj");
+  const CliRun rs = run("equilibrium --expression anger -o " + s);
+  ASSERT_EQ(rs.code, 0) << rs.output;
+  EXPECT_NE(rs.output.find("with static in"), std::string::npos) << rs.output;
+  ASSERT_EQ(run("equilibrium --expression anger --solver newton -o " + n).code, 0);
+  ASSERT_EQ(run("equilibrium --expression anger --solver dynamic --set equilibrium.tol_force=1e-7 "
+                "--set equilibrium.tol_speed=1e-6 --set equilibrium.max_time=4000.0 -o " + d).code, 0);
+  EXPECT_EQ(run("compare " + s + " " + n + " --tol 1e-8").code, 0);  // both polished to the minimum itself
+  EXPECT_EQ(run("compare " + s + " " + d + " --tol 1e-4").code, 0);  // measured 2.9e-6 cm
+}
+
+TEST(Solver, AStaticSolveThatDoesNotConvergeFallsBackToTheDynamicRelaxationAndSaysSo) {
+  const std::string out = tmp("fallback.obj"), json = tmp("fallback.json");
+  const CliRun r = run("equilibrium --expression happiness --solver newton --set equilibrium.load_steps=1 "
+                       "--set equilibrium.static_tol_force=1e-300 -o " + out + " --summary-json " + json);
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("load step 1/1: static solve"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("fell back to dynamic relaxation"), std::string::npos) << r.output;
+  const std::string j = read_all(json);
+  EXPECT_NE(j.find("\"fell_back\": true"), std::string::npos) << j;
+  EXPECT_NE(j.find("\"solver\": \"dynamic\""), std::string::npos) << j;
+  EXPECT_EQ(run("equilibrium --solver bogus -o " + out).code, 2);
+}

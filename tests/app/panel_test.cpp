@@ -278,16 +278,27 @@ TEST(PanelSimulation, LiveRunSettlesNearTheSettledEquilibrium) {
     ++frames;
   }
   ASSERT_TRUE(p.live_settled()) << "not settled after " << frames << " frames";
+  // the dynamic still: the same relaxation from rest, within the equilibrium tolerance of one equilibrium
+  World dynamic;
+  ASSERT_TRUE(load_world("face", {"equilibrium.solver=\"dynamic\""}, &dynamic).ok);
   SettleResult r;
-  ASSERT_TRUE(settle(w, p.request(), &r).ok);
+  ASSERT_TRUE(settle(dynamic, p.request(), &r).ok);
   ASSERT_TRUE(r.summary.usable());
   const Real d = (surface_positions(w.model, p.state()) - surface_positions(w.model, r.state)).colwise().norm().maxCoeff();
-  EXPECT_LT(d, 0.02) << "cm";  // both within the equilibrium tolerance of one equilibrium
+  EXPECT_LT(d, 0.02) << "cm";
+  // the default still, the static solve, finds the lowest-energy equilibrium near it (docs/model.md,
+  // "Equilibria and the path"): measured 0.068 cm from the live view here
+  SettleResult s;
+  ASSERT_TRUE(settle(w, p.request(), &s).ok);
+  ASSERT_TRUE(s.summary.usable());
+  const Real ds = (surface_positions(w.model, p.state()) - surface_positions(w.model, s.state)).colwise().norm().maxCoeff();
+  EXPECT_LT(ds, 0.1) << "cm";
 }
 
 TEST(PanelSimulation, WatchdogStopsTheRunAndResetRecovers) {
   World w;
-  ASSERT_TRUE(load_world("face", {"sim.dt=0.4"}, &w).ok);  // far beyond the stable step
+  // far beyond the stable step, and stills by the same dynamics (a static solve takes no time step)
+  ASSERT_TRUE(load_world("face", {"sim.dt=0.4", "equilibrium.solver=\"dynamic\""}, &w).ok);
   ControlPanel p(w);
   ASSERT_TRUE(p.execute("expression surprise").ok);
   PanelReply r = p.execute("frames 50");

@@ -214,12 +214,12 @@ TEST(SlowExpressions, SadnessSettlesOnTheTwiceRefinedFaceWithEveryElementRightSi
 }
 
 TEST(Settle, ReportsProgressAfterEachCheckAndPrintsItWhenAsked) {
-  // long settles (refined faces take minutes) report their progress: the callback sees every
+  // long dynamic settles (refined faces take minutes) report their progress: the callback sees every
   // check in order, the last one with the residual the summary ends on
   std::vector<Real> times;
   Residual last;
   SettleResult res;
-  ASSERT_TRUE(settle(face(), expression("happiness"), &res, [&](const SimState& s, const Residual& r) {
+  ASSERT_TRUE(settle(test::dynamic_face(), expression("happiness"), &res, [&](const SimState& s, const Residual& r) {
                 times.push_back(s.t);
                 last = r;
               }).ok);
@@ -230,7 +230,7 @@ TEST(Settle, ReportsProgressAfterEachCheckAndPrintsItWhenAsked) {
   EXPECT_EQ(last.max_speed, res.summary.final_residual.max_speed);
   // the printed form (every 0 s here; the commands print every 10 s)
   std::ostringstream out;
-  ASSERT_TRUE(settle(face(), expression("happiness"), &res, progress_every(0.0, out, face())).ok);
+  ASSERT_TRUE(settle(test::dynamic_face(), expression("happiness"), &res, progress_every(0.0, out, test::dynamic_face())).ok);
   const std::string text = out.str();
   EXPECT_EQ(static_cast<std::size_t>(std::count(text.begin(), text.end(), '\n')), times.size()) << text.substr(0, 400);
   EXPECT_NE(text.find("settling scene 'face': t = "), std::string::npos) << text.substr(0, 400);

@@ -16,6 +16,18 @@ inline const World& default_face() {
   return *w;
 }
 
+/// The default face with stills settled by the paper's dynamic relaxation (equilibrium.solver =
+/// "dynamic"), for tests of the time-stepping path itself.
+inline const World& dynamic_face() {
+  static World* w = [] {
+    auto* world = new World;
+    const Status s = load_world("face", {"equilibrium.solver=\"dynamic\""}, world);
+    EXPECT_TRUE(s.ok) << s.message;
+    return world;
+  }();
+  return *w;
+}
+
 /// The epidermis after settling `world` from rest under `request`, checked: the settle succeeds
 /// and no element is inverted.
 inline Matrix3X settled_surface(const World& world, const ControlRequest& request) {

@@ -9,6 +9,7 @@
 #include "physface/io/scene_io.h"
 #include "physface/model/face_model.h"
 #include "physface/muscle/muscles.h"
+#include "physface/sim/static_solve.h"
 #include "physface/sim/step.h"
 
 namespace physface {
@@ -26,14 +27,27 @@ struct World {
 /// Loads the scene, reads its mesh, builds the lattice, attaches muscles and FACS.
 Status load_world(const std::string& scene, const std::vector<std::string>& overrides, World* world);
 
-/// Resolves the request and settles the model under it from the rest state.
+/// Resolves the request and settles the model under it from the rest state, with the scene's
+/// equilibrium.solver: static (L-BFGS, the default) or newton, each under load continuation (falls
+/// back to the dynamic relaxation if a load step does not converge, and says so in `note`), or
+/// dynamic (the paper's RK2 relaxation).
 struct SettleResult {
   Controls controls;
   SimState state;
-  EquilibriumSummary summary;
+  EquilibriumSummary summary;       // usable() when settled; for a static solve, steps = 0
+  EquilibriumSolver solver = EquilibriumSolver::lbfgs;
+  StaticSummary statics;            // the static solve's account over all load steps
+  std::string note;                 // a fallback to report on stderr, else empty
 };
 Status settle(const World& world, const ControlRequest& request, SettleResult* result,
               const EquilibriumProgress& progress = {});
+
+/// "with static in 1073 iterations (4 load steps), wall 0.32 s; residual force
+/// 3.1e-07", or the dynamic relaxation's steps, simulated time and residual: for a command's report.
+std::string settle_account(const World& world, const SettleResult& result);
+
+/// The work a settle took: "1405 steps" (dynamic) or "1073 static iterations".
+std::string settle_work(const SettleResult& result);
 
 /// A progress report for long settles (refined faces take minutes): one line on `out` whenever
 /// `seconds` of wall time have passed since the last, with the simulated time, the residual

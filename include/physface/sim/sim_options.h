@@ -49,13 +49,22 @@ struct SimOptions {
   bool is_valid(std::string* why) const;
 };
 
+/// How a still reaches its equilibrium: `lbfgs` (named "static", the default) and `newton` solve
+/// f(x) = 0 directly (static_solve.h) under load continuation; `dynamic` is the paper's relaxation,
+/// integrating eq. 4 until it rests.
+enum class EquilibriumSolver { lbfgs, newton, dynamic };
+const char* equilibrium_solver_name(EquilibriumSolver solver);
+
 /// When a state counts as settled (T&W90 §5.2: "dynamic equilibrium").
 struct EquilibriumOptions {
+  EquilibriumSolver solver = EquilibriumSolver::lbfgs;
+  int load_steps = 4;           // static, newton: the controls arrive in this many equal increments
+  Real static_tol_force = 1e-6; // static, newton: the largest residual force at the solution
   Real tol_speed = 1e-3;     // largest node speed (length / time)
   Real tol_force = 1e-4;     // largest residual (non-damping) force on a mobile node
   Real max_time = 200.0;     // give up after this much simulated time
   int check_every = 10;      // steps between convergence / watchdog checks
-  Real ramp_time = 0.5;      // controls ramp in linearly over this time before settling
+  Real ramp_time = 0.5;      // dynamic: controls ramp in linearly over this time before settling
 
   bool is_valid(std::string* why) const;
 };

@@ -25,8 +25,8 @@ struct SimScratch {
   Matrix3X a0, a1, a2, a3;
   Matrix3X x1, v1;       // intermediate stage state
   ForceBuffers springs;  // per-spring force vectors of the fast spring pass
-  // implicit Euler: mobile-DOF maps and a reusable sparse matrix live in ImplicitCache
-  struct ImplicitCache* implicit = nullptr;
+  // implicit Euler and the static solver: the tangent's mobile-DOF map, pattern and factorisation
+  struct TangentCache* tangent = nullptr;
   SimScratch() = default;
   SimScratch(const SimScratch&) = delete;
   SimScratch& operator=(const SimScratch&) = delete;

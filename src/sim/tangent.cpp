@@ -1,0 +1,145 @@
+// The tangent stiffness K = -df/dx of eq. 4's static forces, assembled into a fixed sparse
+// pattern: shared by implicit Euler (M + h Gamma + h^2 K) and the static solver (K).
+#include "sim/tangent_internal.h"
+
+#include <algorithm>
+
+#include "physface/sim/forces.h"
+#include "sim/volume_internal.h"
+
+namespace physface {
+
+TangentCache* build_tangent_cache(const FaceModel& model) {
+  auto* c = new TangentCache;
+  c->model = &model;
+  c->dof_of_node.assign(model.n_nodes, -1);
+  for (Index n : model.mobile_nodes) {
+    c->dof_of_node[n] = c->n_dofs;
+    c->n_dofs += 3;
+  }
+  std::vector<Eigen::Triplet<Real>> trip;
+  auto block = [&](Index p, Index q) {
+    const Index dp = c->dof_of_node[p], dq = c->dof_of_node[q];
+    if (dp < 0 || dq < 0) return;
+    for (int r = 0; r < 3; ++r)
+      for (int col = 0; col < 3; ++col) trip.emplace_back(dp + r, dq + col, 0.0);
+  };
+  for (Index n : model.mobile_nodes) block(n, n);
+  for (Index k = 0; k < model.n_springs; ++k) {
+    block(model.spring_i[k], model.spring_j[k]);
+    block(model.spring_j[k], model.spring_i[k]);
+  }
+  for (const auto& e : model.volumes)
+    for (int a = 0; a < e.n_nodes; ++a)
+      for (int b = 0; b < e.n_nodes; ++b) block(e.node[a], e.node[b]);
+  c->A.resize(c->n_dofs, c->n_dofs);
+  c->A.setFromTriplets(trip.begin(), trip.end());
+  c->A.makeCompressed();
+  auto offset = [&](Index p, Index q) -> int {
+    const Index dp = c->dof_of_node[p], dq = c->dof_of_node[q];
+    if (dp < 0 || dq < 0) return -1;
+    return static_cast<int>(&c->A.coeffRef(dp, dq) - c->A.valuePtr());
+  };
+  // the 9 entries of a block are not contiguous in column storage: store the (0,0) offset of each
+  // column; rows within a column are contiguous because the block's 3 rows are consecutive dofs
+  c->diag_block.assign(model.n_nodes, -1);
+  for (Index n : model.mobile_nodes) c->diag_block[n] = offset(n, n);
+  c->spring_block.resize(model.n_springs);
+  for (Index k = 0; k < model.n_springs; ++k) {
+    const Index i = model.spring_i[k], j = model.spring_j[k];
+    c->spring_block[k] = {offset(i, i), offset(j, j), offset(i, j), offset(j, i)};
+  }
+  c->volume_block.resize(model.volumes.size());
+  for (std::size_t v = 0; v < model.volumes.size(); ++v) {
+    const auto& e = model.volumes[v];
+    for (int a = 0; a < e.n_nodes; ++a)
+      for (int b = 0; b < e.n_nodes; ++b) c->volume_block[v].push_back(offset(e.node[a], e.node[b]));
+  }
+  c->rhs.setZero(c->n_dofs);
+  c->dv.setZero(c->n_dofs);
+  return c;
+}
+
+void add_tangent_block(TangentCache& c, int off, const Eigen::Matrix3d& B, Real s, Index col_dof) {
+  if (off < 0) return;
+  Real* val = c.A.valuePtr();
+  const int* outer = c.A.outerIndexPtr();
+  // column col_dof holds rows r0..r0+2 contiguously at off; next columns start at their own offset
+  const int col0_start = outer[col_dof];
+  const int rel = off - col0_start;
+  for (int col = 0; col < 3; ++col) {
+    const int base = outer[col_dof + col] + rel;
+    for (int r = 0; r < 3; ++r) val[base + r] += s * B(r, col);
+  }
+}
+
+void add_tangent(const FaceModel& model, const Real* x, TangentCache& c, Real scale, bool exact) {
+  // springs: axial slope along u, the tension / length across it (clamped at zero when compressed)
+  for (Index k = 0; k < model.n_springs; ++k) {
+    const Index i = model.spring_i[k], j = model.spring_j[k];
+    const Vec3 r(x[3 * j] - x[3 * i], x[3 * j + 1] - x[3 * i + 1], x[3 * j + 2] - x[3 * i + 2]);
+    const Real len = r.norm();
+    if (len <= 0) continue;
+    const Real e = len - model.spring_rest[k];
+    const bool high = e > model.spring_knee[k];
+    const Real slope = high ? model.spring_beta[k] : model.spring_alpha[k];
+    const Real tension = biphasic_tension(e, model.spring_alpha[k], model.spring_beta[k], model.spring_knee[k],
+                                          model.spring_law);
+    const Vec3 u = r / len;
+    const Eigen::Matrix3d uu = u * u.transpose();
+    // projected: clamped at zero, since a compressed spring's transverse stiffness is negative
+    const Real geo = exact ? tension / len : std::max<Real>(tension / len, 0.0);
+    const Eigen::Matrix3d B = slope * uu + geo * (Eigen::Matrix3d::Identity() - uu);
+    const auto& off = c.spring_block[k];
+    add_tangent_block(c, off[0], B, scale, c.dof_of_node[i] >= 0 ? c.dof_of_node[i] : 0);
+    add_tangent_block(c, off[1], B, scale, c.dof_of_node[j] >= 0 ? c.dof_of_node[j] : 0);
+    add_tangent_block(c, off[2], B, -scale, c.dof_of_node[j] >= 0 ? c.dof_of_node[j] : 0);
+    add_tangent_block(c, off[3], B, -scale, c.dof_of_node[i] >= 0 ? c.dof_of_node[i] : 0);
+  }
+  // volume: the Gauss-Newton part
+  for (std::size_t v = 0; v < model.volumes.size(); ++v) {
+    const auto& e = model.volumes[v];
+    Vec3 p[6], g[6];
+    for (int a = 0; a < e.n_nodes; ++a) p[a] = Vec3(x[3 * e.node[a]], x[3 * e.node[a] + 1], x[3 * e.node[a] + 2]);
+    if (e.n_nodes == 4) volume::tet(p, g);
+    else volume::prism(p, g);
+    Eigen::Matrix<Real, 3, 6> G;
+    for (int a = 0; a < e.n_nodes; ++a) G.col(a) = g[a];
+    const Real w = e.stiffness / std::abs(e.rest_volume);
+    // exact: the volume's own curvature times the volume error, w (V - V0) d2V/dx2, by central
+    // differences of the closed-form gradient (V is a cubic in the positions)
+    Eigen::Matrix<Real, 18, 18> H = Eigen::Matrix<Real, 18, 18>::Zero();
+    if (exact) {
+      const Real vol = e.n_nodes == 4 ? volume::tet(p, g) : volume::prism(p, g);
+      const Real err = vol - e.rest_volume;
+      Real size = 0;
+      for (int a = 1; a < e.n_nodes; ++a) size = std::max(size, (p[a] - p[0]).norm());
+      const Real step = 1e-5 * size;
+      for (int a = 0; a < e.n_nodes; ++a)
+        for (int k = 0; k < 3; ++k) {
+          Vec3 q[6], gp[6], gm[6];
+          for (int i = 0; i < e.n_nodes; ++i) q[i] = p[i];
+          q[a][k] += step;
+          if (e.n_nodes == 4) volume::tet(q, gp); else volume::prism(q, gp);
+          q[a][k] -= 2 * step;
+          if (e.n_nodes == 4) volume::tet(q, gm); else volume::prism(q, gm);
+          for (int b = 0; b < e.n_nodes; ++b) H.block<3, 1>(3 * b, 3 * a + k) = err * (gp[b] - gm[b]) / (2 * step);
+        }
+      if (e.n_nodes == 4) volume::tet(p, g); else volume::prism(p, g);
+    }
+    for (int a = 0; a < e.n_nodes; ++a)
+      for (int b = 0; b < e.n_nodes; ++b) {
+        const int off = c.volume_block[v][a * e.n_nodes + b];
+        if (off < 0) continue;
+        Eigen::Matrix3d B = G.col(a) * G.col(b).transpose();
+        if (exact) B += 0.5 * (H.block<3, 3>(3 * a, 3 * b) + H.block<3, 3>(3 * b, 3 * a).transpose());
+        add_tangent_block(c, off, B, scale * w, c.dof_of_node[e.node[b]]);
+      }
+  }
+  // drives
+  for (const DriveNode& d : model.drives)
+    if (c.dof_of_node[d.node] >= 0)
+      add_tangent_block(c, c.diag_block[d.node], d.stiffness * Eigen::Matrix3d::Identity(), scale, c.dof_of_node[d.node]);
+}
+
+}  // namespace physface
