@@ -96,6 +96,8 @@ Runner add_panel(CLI::App& app) {
   auto script = std::make_shared<std::string>();
   auto folder = std::make_shared<std::string>(".");
   auto spf = std::make_shared<int>(5);
+  auto dynamics = std::make_shared<std::string>("quasi-static");
+  auto solver_iterations = std::make_shared<int>(40);
   auto live_ss = std::make_shared<int>(1);
   auto max_fps = std::make_shared<double>(60);
   auto quit_after = std::make_shared<double>(0);
@@ -109,6 +111,13 @@ Runner add_panel(CLI::App& app) {
   sub->add_flag("--tui", *tui, "numbered menu in the terminal instead of the window");
   sub->add_option("--script", *script, "run the commands in FILE ('-' = standard input); with --tui in the terminal");
   sub->add_option("-o,--output", *folder, "folder for saved stills and meshes (created if missing)")->capture_default_str();
+  sub->add_option("--dynamics", *dynamics,
+                  "quasi-static: each frame continues a static solve under the dialed controls (the face shows the pose); "
+                  "dynamic: the paper's RK2 relaxation, the controls ramped in")
+      ->check(CLI::IsMember({"quasi-static", "dynamic"}))
+      ->capture_default_str();
+  sub->add_option("--solver-iterations", *solver_iterations, "quasi-static: L-BFGS iterations per displayed frame (1..100000)")
+      ->capture_default_str();
   sub->add_option("--steps-per-frame", *spf, "simulation steps of the scene's sim.dt between displayed frames (1..1000; a refined face takes 4^refine steps for each)")->capture_default_str();
   sub->add_option("--live-supersample", *live_ss, "anti-aliasing of the live view (1..4)")->capture_default_str();
   sub->add_option("--max-fps", *max_fps, "cap on displayed frames per second (0 = none)")->capture_default_str();
@@ -117,6 +126,8 @@ Runner add_panel(CLI::App& app) {
   sub->add_flag("--strict", *strict, "exit 1 if any command was rejected or a save failed");
   return [=] {
     if (*spf < 1 || *spf > 1000) throw UsageError{"--steps-per-frame " + std::to_string(*spf) + ": must lie in 1..1000"};
+    if (*solver_iterations < 1 || *solver_iterations > 100000)
+      throw UsageError{"--solver-iterations " + std::to_string(*solver_iterations) + ": must lie in 1..100000"};
     if (*live_ss < 1 || *live_ss > 4) throw UsageError{"--live-supersample " + std::to_string(*live_ss) + ": must lie in 1..4"};
     if (*max_fps < 0 || *max_fps > 1000) throw UsageError{"--max-fps: must lie in 0..1000"};
     if (*quit_after < 0) throw UsageError{"--quit-after: must be 0 or more seconds"};
@@ -140,6 +151,8 @@ Runner add_panel(CLI::App& app) {
     // steps of the scene's sim.dt: a refined face (sim.dt / 4^refine) takes 4^refine as many per
     // frame, so the live view advances the same simulated time per frame at any refinement
     po.steps_per_frame = *spf * world.scene.sim.substeps;
+    po.quasi_static = *dynamics == "quasi-static";
+    po.static_iterations_per_frame = *solver_iterations;
     po.view = view->view;
     po.defer_frames = gui;
     po.render_args = scene_options(*args, *view);

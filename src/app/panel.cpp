@@ -162,7 +162,7 @@ PanelReply Saver::run(const SaveJob& job) {
   if (job.kind == SaveJob::Kind::snapshot) {
     if (Status s = draw_(job.state, job.controls, job.view, &image); !s) return fail(s.message);
     if (Status s = write_png(job.path, image); !s) return bad(s.message);
-    return ok("wrote " + job.path + " (the live state at t = " + fixed(job.state.t, 2) + ", not settled)");
+    return ok("wrote " + job.path + " (" + job.state_note + ")");
   }
   Controls c;
   if (Status s = resolve_controls(world_.rig, world_.facs, job.request, &c); !s) return fail(s.message);
@@ -215,6 +215,7 @@ void ControlPanel::reset() {
   target_ = applied_ = neutral_;
   apply_controls(world_.model, world_.rig, applied_, state_);
   paused_ = diverged_ = false;
+  pose_solved_ = false;
   divergence_.clear();
   expression_.clear();
   changed();
@@ -222,9 +223,32 @@ void ControlPanel::reset() {
 
 int ControlPanel::advance(int steps) {
   if (paused_ || diverged_) return 0;
-  const int n = steps < 0 ? options_.steps_per_frame : steps;
   const FaceModel& m = world_.model;
   const SimOptions& opt = world_.scene.sim;
+  if (options_.quasi_static) {
+    // the dialed controls at once, and the solve continued from the pose on screen
+    if (!same_controls(applied_, target_)) {
+      applied_ = target_;
+      apply_controls(m, world_.rig, applied_, state_);
+      pose_solved_ = false;
+    }
+    if (pose_solved_) return 0;
+    StaticOptions so;
+    so.tol_force = world_.scene.equilibrium.static_tol_force;
+    so.max_iterations = steps < 0 ? options_.static_iterations_per_frame : steps;
+    const StaticSummary sum = solve_static_lbfgs(m, so, state_, scratch_);
+    state_.steps += sum.iterations;
+    // a stalled line search is as far as the solve gets from here: the pose stands
+    pose_solved_ = sum.converged() || sum.iterations < so.max_iterations;
+    const WatchdogReport report = check_state(m, opt, world_.scene.watchdog, state_);
+    if (!report.ok) {
+      diverged_ = true;
+      divergence_ = watchdog_message(m, opt, state_, report);
+      changed();
+    }
+    return sum.iterations;
+  }
+  const int n = steps < 0 ? options_.steps_per_frame : steps;
   // the same ramp rate as settle(): a full contraction takes ramp_time to arrive
   const Real ramp = world_.scene.equilibrium.ramp_time;
   const Real rate = ramp > opt.dt ? opt.dt / ramp : 1.0;
@@ -254,6 +278,7 @@ int ControlPanel::advance(int steps) {
 Residual ControlPanel::live_residual() { return residual(world_.model, state_, scratch_); }
 
 bool ControlPanel::live_settled() {
+  if (options_.quasi_static) return same_controls(applied_, target_) && pose_solved_;
   const Residual r = live_residual();
   const EquilibriumOptions& eq = world_.scene.equilibrium;
   return same_controls(applied_, target_) && r.max_speed <= eq.tol_speed && r.max_force <= eq.tol_force;
@@ -552,7 +577,14 @@ PanelReply ControlPanel::cmd_save(SaveJob::Kind kind, const std::vector<std::str
   if (kind == SaveJob::Kind::snapshot) {
     job.state = state_;
     job.controls = applied_;
-    job.equivalent = "(none: the live state is not an equilibrium)";
+    if (options_.quasi_static && live_settled()) {
+      job.state_note = "the live pose, solved: the equilibrium under the dialed controls";
+      job.equivalent = "(the same pose as: physface render" + scene + (opts.empty() ? "" : " " + opts) + ", up to the path)";
+    } else {
+      job.state_note = options_.quasi_static ? "the live pose, its solve not finished"
+                                             : "the live state at t = " + fixed(state_.t, 2) + ", not settled";
+      job.equivalent = "(none: the live state is not an equilibrium)";
+    }
   } else {
     job.request = request();
     if (kind == SaveJob::Kind::still)
@@ -584,10 +616,12 @@ PanelReply ControlPanel::list() const {
 PanelReply ControlPanel::status() {
   const Residual r = live_residual();
   const EquilibriumOptions& eq = world_.scene.equilibrium;
-  const bool settled = same_controls(applied_, target_) && r.max_speed <= eq.tol_speed && r.max_force <= eq.tol_force;
+  const bool settled = options_.quasi_static ? live_settled()
+                                             : same_controls(applied_, target_) && r.max_speed <= eq.tol_speed && r.max_force <= eq.tol_force;
   std::ostringstream s;
-  s << "t = " << fixed(state_.t, 2) << " (" << state_.steps << " steps), "
-    << (diverged_ ? "DIVERGED" : paused_ ? "paused" : "running") << ", residual force " << sci(r.max_force)
+  if (options_.quasi_static) s << "quasi-static (" << state_.steps << " solver iterations), ";
+  else s << "t = " << fixed(state_.t, 2) << " (" << state_.steps << " steps), ";
+  s << (diverged_ ? "DIVERGED" : paused_ ? "paused" : "running") << ", residual force " << sci(r.max_force)
     << ", speed " << sci(r.max_speed) << (settled ? " (settled)" : " (settling)") << ", view " << view_;
   if (diverged_) s << "\n" << divergence_ << "\n  type reset to start again from rest";
   return {!diverged_, false, s.str()};

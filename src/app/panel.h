@@ -21,7 +21,12 @@
 namespace physface {
 
 struct PanelOptions {
-  int steps_per_frame = 5;       // simulation steps between displayed frames (the paper: 5)
+  // quasi-static: every frame continues a static solve (L-BFGS, warm from the pose on screen) under
+  // the dialed controls, so the face is at the pose the sliders say, not on its way there;
+  // dynamic: the paper's RK2 relaxation, steps_per_frame steps a frame, the controls ramped in
+  bool quasi_static = false;
+  int static_iterations_per_frame = 40;  // quasi-static: L-BFGS iterations a frame (1..100000)
+  int steps_per_frame = 5;       // dynamic: simulation steps between displayed frames (the paper: 5)
   std::string folder = ".";      // where saves go unless a path is absolute
   std::string view = "frontal";  // initial camera: frontal | oblique | AZ,EL
   bool defer_frames = false;     // `frames N` is left to the front end (the window shows N frames)
@@ -44,6 +49,7 @@ struct SaveJob {
   ControlRequest request;      // still, mesh
   std::string view;            // still, snapshot
   SimState state;              // snapshot
+  std::string state_note;      // snapshot: what the live state was ("the live state at t = 2.50, not settled")
   Controls controls;           // snapshot
   std::string equivalent;      // the physface command line that writes the same file
 };
@@ -143,6 +149,7 @@ class ControlPanel {
   SimScratch scratch_;
   Controls target_, applied_, neutral_;
   bool paused_ = false, diverged_ = false, symmetric_ = false;
+  bool pose_solved_ = false;  // quasi-static: the state is the equilibrium under applied_
   std::string divergence_;
   std::string view_ = "frontal";
   Real emphasis_ = 1.0;

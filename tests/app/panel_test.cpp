@@ -9,6 +9,8 @@
 #include <array>
 #include <cstdio>
 #include <cstdlib>
+#include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <random>
@@ -474,8 +476,8 @@ TEST(PanelCli, ARefinedFaceTakesMoreStepsPerFrameForTheSameSimulatedTime) {
   // --steps-per-frame counts steps of the scene's sim.dt; a refined face steps at sim.dt / 4^refine
   const std::string dir = test_dir();
   write_file(dir + "/two.txt", "frames 2\nhelp\nquit\n");
-  const CliRun coarse = run("panel --tui --script " + dir + "/two.txt -o " + dir);
-  const CliRun fine = run("panel --tui --script " + dir + "/two.txt --set scene.refine=1 -o " + dir);
+  const CliRun coarse = run("panel --tui --dynamics dynamic --script " + dir + "/two.txt -o " + dir);
+  const CliRun fine = run("panel --tui --dynamics dynamic --script " + dir + "/two.txt --set scene.refine=1 -o " + dir);
   ASSERT_EQ(coarse.code, 0) << coarse.output;
   ASSERT_EQ(fine.code, 0) << fine.output;
   EXPECT_NE(coarse.output.find("(5 steps each)"), std::string::npos) << coarse.output;
@@ -600,7 +602,7 @@ TEST(PanelGui, DivergenceIsShownAndResetRecovers) {
   if (!gui_available()) GTEST_SKIP() << "no $DISPLAY and no xvfb-run: install xvfb (scripts/setup) to test the window";
   const std::string dir = test_dir();
   write_file(dir + "/div.txt", "expression surprise\nframes 20\nreset\nframes 1\nquit\n");
-  const CliRun r = run_shell("timeout 300 " + gui_prefix() + PHYSFACE_BINARY + " panel --dt 0.4 --quit-after 240 --script " +
+  const CliRun r = run_shell("timeout 300 " + gui_prefix() + PHYSFACE_BINARY + " panel --dynamics dynamic --dt 0.4 --quit-after 240 --script " +
                              dir + "/div.txt -o " + dir);
   EXPECT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("diverged"), std::string::npos) << r.output;
@@ -609,3 +611,45 @@ TEST(PanelGui, DivergenceIsShownAndResetRecovers) {
 }
 
 }  // namespace
+
+namespace physface {
+namespace {
+
+// quasi-static live view: the dialed pose is on screen as soon as the solve has run, and it is the
+// pose a still of the same controls has
+TEST(PanelQuasiStatic, TheLiveViewReachesTheStillsPoseAndFollowsTheSliders) {
+  const World& w = face_world();
+  PanelOptions po;
+  po.quasi_static = true;
+  ControlPanel p(w, po);
+  ASSERT_TRUE(p.execute("expression surprise").ok);
+  int frames = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (!p.live_settled() && frames < 200) {
+    p.advance();
+    ++frames;
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ASSERT_TRUE(p.live_settled()) << "not solved after " << frames << " frames";
+  std::printf("quasi-static: surprise from rest in %d frames of %d iterations, %.3f s\n", frames,
+              po.static_iterations_per_frame, seconds);
+  SettleResult still;
+  ASSERT_TRUE(settle(w, p.request(), &still).ok);
+  const Real d = (surface_positions(w.model, p.state()) - surface_positions(w.model, still.state)).colwise().norm().maxCoeff();
+  EXPECT_LT(d, 1e-3) << "cm from the still";
+  // a settled pose takes no more work; a slider change is solved warm from the pose on screen
+  EXPECT_EQ(p.advance(), 0);
+  ASSERT_TRUE(p.execute("muscle zygomatic_major_left 0.5").ok);
+  int more = 0;
+  while (!p.live_settled() && more < 200) {
+    p.advance();
+    ++more;
+  }
+  ASSERT_TRUE(p.live_settled());
+  EXPECT_LT(more, frames);
+  const PanelReply status = p.execute("status");
+  EXPECT_NE(status.text.find("quasi-static"), std::string::npos) << status.text;
+}
+
+}  // namespace
+}  // namespace physface
