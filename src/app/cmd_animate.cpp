@@ -26,12 +26,18 @@ Runner add_animate(CLI::App& app) {
   auto meshes = std::make_shared<bool>(false);
   auto no_render = std::make_shared<bool>(false);
   auto fps = std::make_shared<double>(25.0);
+  auto dynamics = std::make_shared<std::string>("dynamic");
   args->add(sub);
   sub->add_option("--script", *script, "animation script (.toml)")->required();
   sub->add_option("-o,--output", *out, "out.mp4 / out.avi (video), or a directory (PNG frames)")->required();
   sub->add_flag("--meshes", *meshes, "also write each frame's epidermis as OBJ (output must be a directory)");
   sub->add_flag("--no-render", *no_render, "write meshes only: no images, no GL context");
-  sub->add_option("--fps", *fps, "video frame rate")->capture_default_str();
+  sub->add_option("--fps", *fps, "video frame rate; quasi-static: also frames per second of the script's time")->capture_default_str();
+  sub->add_option("--dynamics", *dynamics,
+                  "dynamic: the paper's RK2 physics, a frame every frame_every steps (the tissue lags the script); "
+                  "quasi-static: every frame the equilibrium under the script's controls at its time, fps frames per second")
+      ->check(CLI::IsMember({"dynamic", "quasi-static"}))
+      ->capture_default_str();
   sub->add_option("--view", view->view, "frontal | oblique | AZ,EL")->capture_default_str();
   sub->add_option("--size", view->size, "image size WxH")->capture_default_str();
   return [=] {
@@ -78,6 +84,60 @@ Runner add_animate(CLI::App& app) {
     const std::int64_t frame_every = static_cast<std::int64_t>(timeline.frame_every) * opt.substeps;
     int frames = 0;
     double sim_seconds = 0, draw_seconds = 0;
+    auto write_frame = [&]() {
+      const auto td = std::chrono::steady_clock::now();
+      char name[32];
+      std::snprintf(name, sizeof name, "frame_%06d", frames);
+      if (face) {
+        Image image;
+        if (Status s = face->draw(state, controls, &image); !s) throw UsageError{s.message};
+        if (video) {
+          if (Status s = video->write(image); !s) throw UsageError{s.message};
+        } else if (Status s = write_png((fs::path(*out) / (std::string(name) + ".png")).string(), image); !s) {
+          throw UsageError{s.message};
+        }
+      }
+      if (*meshes || *no_render)
+        if (Status s = write_mesh((fs::path(*out) / (std::string(name) + ".obj")).string(),
+                                  surface_positions(m, state), m.surface.triangles); !s)
+          throw UsageError{s.message};
+      draw_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - td).count();
+      ++frames;
+    };
+    if (*dynamics == "quasi-static") {
+      // frame f shows the equilibrium under the script's controls at t = f / fps, solved warm from
+      // frame f - 1: the apex pose is on screen at its apex time, and the clip lasts the script's time
+      const auto n_frames = static_cast<std::int64_t>(std::floor(timeline.duration * *fps + 1e-9)) + 1;
+      StaticOptions so;
+      so.tol_force = w.scene.equilibrium.static_tol_force;
+      so.max_iterations = 20000;
+      std::int64_t iterations = 0;
+      for (std::int64_t f = 0; f < n_frames; ++f) {
+        state.t = static_cast<Real>(f) / *fps;
+        if (Status s = resolve_controls(w.rig, w.facs, timeline.at(state.t), &controls); !s) throw UsageError{s.message};
+        apply_controls(m, w.rig, controls, state);
+        const auto ts = std::chrono::steady_clock::now();
+        const StaticSummary sum = solve_static_lbfgs(m, so, state, scratch);
+        sim_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - ts).count();
+        iterations += sum.iterations;
+        const WatchdogReport report = check_state(m, opt, w.scene.watchdog, state);
+        if (!report.ok || sum.stop == StaticStop::singular) {
+          std::cerr << "physface: " << (report.ok ? sum.message : watchdog_message(m, opt, state, report)) << " (frame "
+                    << frames << ")\n";
+          if (video) video->close();
+          return 3;
+        }
+        write_frame();
+      }
+      if (video)
+        if (Status s = video->close(); !s) throw UsageError{s.message};
+      const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      std::cout << "animated " << timeline.duration << " s quasi-statically: " << frames << " frames at " << *fps
+                << " frames/s, each an equilibrium (" << iterations << " L-BFGS iterations), wrote "
+                << (video ? video->description() : *out) << std::fixed << std::setprecision(2) << "; wall " << wall
+                << " s (solving " << sim_seconds << " s, frames " << draw_seconds << " s)\n";
+      return 0;
+    }
     for (std::int64_t k = 0; k <= n_steps; ++k) {
       // the controls follow the script at every step; the physics takes them from there
       if (Status s = resolve_controls(w.rig, w.facs, timeline.at(state.t), &controls); !s) throw UsageError{s.message};
@@ -89,24 +149,7 @@ Runner add_animate(CLI::App& app) {
           if (video) video->close();
           return 3;
         }
-        const auto td = std::chrono::steady_clock::now();
-        char name[32];
-        std::snprintf(name, sizeof name, "frame_%06d", frames);
-        if (face) {
-          Image image;
-          if (Status s = face->draw(state, controls, &image); !s) throw UsageError{s.message};
-          if (video) {
-            if (Status s = video->write(image); !s) throw UsageError{s.message};
-          } else if (Status s = write_png((fs::path(*out) / (std::string(name) + ".png")).string(), image); !s) {
-            throw UsageError{s.message};
-          }
-        }
-        if (*meshes || *no_render)
-          if (Status s = write_mesh((fs::path(*out) / (std::string(name) + ".obj")).string(),
-                                    surface_positions(m, state), m.surface.triangles); !s)
-            throw UsageError{s.message};
-        draw_seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - td).count();
-        ++frames;
+        write_frame();
       }
       if (k == n_steps) break;
       const auto ts = std::chrono::steady_clock::now();

@@ -168,6 +168,29 @@ TEST(AnimateCli, WritesAFrameEveryNStepsAndMeshesWithoutGl) {
   EXPECT_NE(b.output.find("bad.toml:3"), std::string::npos) << b.output;
 }
 
+// quasi-static: a frame every 1/fps of the script's time, each the equilibrium at its time, so the
+// apex pose is on screen at the apex and matches the still of the same controls
+TEST(AnimateCli, QuasiStaticFramesAreEquilibriaAtTheirTimes) {
+  const std::string d = dir("anim_qs");
+  std::ofstream(d + "/s.toml") << "[script]\nduration = 0.4\nframe_every = 5\n[[event]]\nau = 12\nstart = 0.0\napex = 0.2\n";
+  const Out r = sh("animate --script " + d + "/s.toml --dynamics quasi-static --fps 10 --no-render -o " + d + "/out");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_NE(r.output.find("5 frames at 10 frames/s"), std::string::npos) << r.output;  // t = 0, 0.1, ..., 0.4
+  EXPECT_TRUE(fs::exists(d + "/out/frame_000004.obj"));
+  EXPECT_FALSE(fs::exists(d + "/out/frame_000005.obj"));
+  // from the apex on the controls hold, and every frame is the same equilibrium: no lag
+  EXPECT_EQ(sh("compare " + d + "/out/frame_000002.obj " + d + "/out/frame_000004.obj --tol 1e-5").code, 0);
+  EXPECT_EQ(sh("compare " + d + "/out/frame_000001.obj " + d + "/out/frame_000002.obj --tol 1e-2").code, 1);
+  // the still settles from rest in 4 load steps, the clip warm from its last frame: the mouth corner
+  // can end in a neighbouring equilibrium (docs/animation.md; 0.10 cm measured)
+  ASSERT_EQ(sh("equilibrium --au 12 -o " + d + "/au12.obj").code, 0);
+  EXPECT_EQ(sh("compare " + d + "/out/frame_000002.obj " + d + "/au12.obj --tol 0.15").code, 0);
+  // the paper's dynamics lag the script: after the apex the tissue is still moving
+  const Out dyn = sh("animate --script " + d + "/s.toml --no-render -o " + d + "/dyn");
+  ASSERT_EQ(dyn.code, 0) << dyn.output;
+  EXPECT_EQ(sh("compare " + d + "/dyn/frame_000002.obj " + d + "/dyn/frame_000004.obj --tol 1e-2").code, 1);
+}
+
 TEST(DemoCli, WritesTheNineStillsAndTheContactSheet) {
   const std::string d = dir("demo");
   const Out r = sh("demo --size 160x160 -o " + d);
