@@ -16,6 +16,7 @@
 #include "plain_reference.h"
 #include "app/commands.h"
 #include "app/bench_accuracy.h"
+#include "app/bench_equilibrium.h"
 #include "app/bench_extreme.h"
 #include "app/bench_speed.h"
 #include "app/bench_analysis.h"
@@ -74,13 +75,13 @@ Runner add_bench(CLI::App& app) {
                   "directory for the results (created if missing; written complete when the run ends, or not at all)");
   auto render = std::make_shared<bool>(true);
   auto suite = std::make_shared<std::string>("speed");
-  sub->add_option("--suite", *suite, "speed | work-precision | stability | extreme | scaling | peers | analysis | all")
+  sub->add_option("--suite", *suite, "speed | work-precision | stability | extreme | scaling | peers | equilibrium | analysis | all")
       ->capture_default_str();
   sub->add_flag("--render,!--no-render", *render, "also measure frames/s of the default face at 512x512");
   return [quick, scenes, out, render, suite] {
-    const std::vector<std::string> suites{"speed", "work-precision", "stability", "extreme", "scaling", "peers", "analysis", "all"};
+    const std::vector<std::string> suites{"speed", "work-precision", "stability", "extreme", "scaling", "peers", "equilibrium", "analysis", "all"};
     if (std::find(suites.begin(), suites.end(), *suite) == suites.end())
-      throw UsageError{"--suite '" + *suite + "': expected speed, work-precision, stability, extreme, scaling, peers, analysis or all"};
+      throw UsageError{"--suite '" + *suite + "': expected speed, work-precision, stability, extreme, scaling, peers, equilibrium, analysis or all"};
     if (*suite != "speed" && *suite != "analysis" && out->empty())
       throw UsageError{"--suite " + *suite + " needs -o DIR for its CSV and tables"};
     // every file goes into a staging directory next to DIR, checked before anything runs (a run can
@@ -122,6 +123,12 @@ Runner add_bench(CLI::App& app) {
       if (wanted("extreme")) report(run_extreme_cases(ex));
       if (wanted("scaling")) report(run_scaling(sp));
       if (wanted("peers")) report(run_peers(sp));
+      if (wanted("equilibrium")) {
+        EquilibriumBenchOptions eb;
+        eb.quick = *quick;
+        eb.out_dir = dir;
+        report(run_equilibrium_bench(eb));
+      }
       if (wanted("analysis")) report("\n## Facial analysis\n\n" + run_analysis_bench(*quick, dir));
       if (*suite != "all") return finish();
     }

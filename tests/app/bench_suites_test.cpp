@@ -105,18 +105,18 @@ TEST(BenchSuites, AllQuickRunsEverySuiteInOneProcessAndWritesEveryFile) {
   const CliRun r = run("bench --suite all --quick --no-render --scenes lattice -o " + dir);
   ASSERT_EQ(r.code, 0) << r.output;
   for (const char* f : {"work_precision.csv", "stability.csv", "stability_refined.csv", "extreme.csv", "scaling.csv", "peers.csv", "precision.csv",
-                        "results.md", "results.json"})
+                        "equilibrium.csv", "results.md", "results.json"})
     EXPECT_TRUE(fs::exists(dir + "/" + f)) << f;
   // summary.md: what ran and on what, then every suite's tables in one document
   const std::string summary = read(dir + "/summary.md");
   EXPECT_NE(summary.find("# physface bench --suite all --quick"), std::string::npos) << summary.substr(0, 400);
   EXPECT_NE(summary.find("hardware threads); force kernels "), std::string::npos) << summary.substr(0, 400);
   for (const char* heading : {"## Work-precision", "## Stability map", "## Extreme cases", "## Scaling", "## Peers", "## Facial analysis",
-                              "## Solver speed"})
+                              "## Solver speed", "## Static equilibrium against the dynamic settle"})
     EXPECT_NE(summary.find(heading), std::string::npos) << heading;
   // the plots (scripts/setup installs gnuplot): work-precision with every point's dt, the stability map
   if (std::system("command -v gnuplot > /dev/null 2>&1") == 0) {
-    for (const char* f : {"work_precision.png", "stability.png"}) EXPECT_GT(fs::file_size(dir + "/" + f), 10000u) << f;
+    for (const char* f : {"work_precision.png", "stability.png", "equilibrium.png"}) EXPECT_GT(fs::file_size(dir + "/" + f), 10000u) << f;
     EXPECT_NE(read(dir + "/work_precision.gp").find("sprintf('%g', $3)) with labels"), std::string::npos);
     EXPECT_NE(read(dir + "/stability.md").find("![stability map](stability.png)"), std::string::npos);
     // the scripts name their data and PNG relative to their directory: they run again from there
