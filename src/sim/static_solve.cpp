@@ -105,6 +105,9 @@ StaticSummary solve_static(const FaceModel& model, const StaticOptions& opt, Sim
       }
       mean_diag /= static_cast<Real>(model.mobile_nodes.size());
       if (!c.cholesky_analyzed) {
+        // a failed factorisation is an expected outcome here (the exact tangent is indefinite):
+        // the solver reports it, CHOLMOD must not print a warning for it
+        c.cholesky.cholmod().print = 0;
         c.cholesky.analyzePattern(c.A);
         c.cholesky_analyzed = true;
 
