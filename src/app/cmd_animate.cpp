@@ -49,10 +49,8 @@ Runner add_animate(CLI::App& app) {
       if (*meshes || *no_render) throw UsageError{*out + ": --meshes and --no-render need a directory as output"};
       const fs::path dir = fs::path(*out).has_parent_path() ? fs::path(*out).parent_path() : fs::path(".");
       if (!fs::is_directory(dir, ec)) throw UsageError{*out + ": the directory " + dir.string() + " does not exist"};
-    } else {
-      fs::create_directories(*out, ec);
-      if (ec || !fs::is_directory(*out)) throw UsageError{*out + ": cannot create the output directory"};
-      if (access(out->c_str(), W_OK) != 0) throw UsageError{*out + ": the output directory is not writable"};
+    } else if (fs::exists(*out, ec) && !fs::is_directory(*out, ec)) {
+      throw UsageError{*out + ": exists and is not a directory"};
     }
     if (!(*fps > 0 && *fps <= 240)) throw UsageError{"--fps must lie in (0, 240]"};
     Timeline timeline;
@@ -64,6 +62,11 @@ Runner add_animate(CLI::App& app) {
     for (const auto& e : timeline.events) {
       Controls c;
       if (Status s = resolve_controls(w.rig, w.facs, e.request, &c); !s) throw UsageError{e.source + ": " + s.message};
+    }
+    if (!to_video) {  // created only once the script and the scene are known to be good
+      fs::create_directories(*out, ec);
+      if (ec || !fs::is_directory(*out)) throw UsageError{*out + ": cannot create the output directory"};
+      if (access(out->c_str(), W_OK) != 0) throw UsageError{*out + ": the output directory is not writable"};
     }
     std::unique_ptr<FaceView> face;
     if (!*no_render) face = std::make_unique<FaceView>(w, *view);

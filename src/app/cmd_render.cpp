@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "app/commands.h"
+#include "app/output_files.h"
 #include "app/face_view.h"
 #include "physface/io/image_io.h"
 #include "physface/io/mesh_io.h"
@@ -79,6 +80,10 @@ Runner add_render(CLI::App& app) {
   sub->add_option("--mesh-out", *mesh_out, "also write the settled epidermis (.obj, .ply, .stl)");
   return [=] {
     check_png_path(*out);
+    if (!mesh_out->empty()) {
+      check_output_path(*mesh_out);  // before the settle and the PNG: a bad --mesh-out leaves nothing
+      check_distinct_outputs(*out, *mesh_out, "--mesh-out");
+    }
     const ControlRequest request = controls->request();
     World w;
     load_world_or_throw(*args, &w);
@@ -108,6 +113,8 @@ struct Still {
 
 std::vector<Still> read_batch(const std::string& path, const std::string& default_view) {
   toml::table root;
+  std::error_code ec;
+  if (fs::is_directory(path, ec)) throw UsageError{path + ": is a directory, not a batch file"};
   try {
     root = toml::parse_file(path);
   } catch (const toml::parse_error& e) {

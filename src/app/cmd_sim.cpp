@@ -3,6 +3,7 @@
 
 #include <unistd.h>
 
+#include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <iomanip>
@@ -25,7 +26,7 @@ void SceneArgs::add(CLI::App* app) {
   app->add_option("--solver", solver,
                   "static | newton | dynamic: how a still reaches its equilibrium (L-BFGS, Newton-Raphson, or the paper's relaxation)")
       ->check(CLI::IsMember({"static", "newton", "dynamic"}));
-  app->add_option("--dt", dt, "time step (overrides the scene's sim.dt)");
+  app->add_option("--dt", dt, "time step (overrides the scene's sim.dt)")->each([this](const std::string&) { dt_given = true; });
   app->add_option("--set", set, "override a scene value: section.key=value (repeatable)");
   app->add_flag("--verbose", verbose, "print the repairs made to the mesh and lattice");
 }
@@ -34,7 +35,7 @@ std::vector<std::string> SceneArgs::overrides() const {
   std::vector<std::string> o = set;
   if (!integrator.empty()) o.push_back("sim.integrator=\"" + integrator + "\"");
   if (!solver.empty()) o.push_back("equilibrium.solver=\"" + solver + "\"");
-  if (dt != 0) {
+  if (dt_given) {  // --dt 0 is passed on, to be refused by the scene's range check like a file's dt = 0
     std::ostringstream s;
     s << std::setprecision(17) << "sim.dt=" << dt;
     if (s.str().find_first_of(".eE", 7) == std::string::npos) s << ".0";
@@ -47,7 +48,18 @@ void ControlArgs::add(CLI::App* app) {
   app->add_option("--expression", expressions, "NAME[:EMPHASIS] (repeatable; anger, disgust, fear, happiness, sadness, surprise)");
   app->add_option("--au", aus, "N[:INTENSITY] FACS action unit (repeatable)");
   app->add_option("--muscle", muscles, "NAME=C with 0 <= C <= 1 (repeatable)");
-  app->add_option("--jaw", jaw, "jaw rotation in degrees")->each([this](const std::string&) { jaw_given = true; });
+  app->add_option("--jaw", jaw, "jaw rotation in degrees")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            double v = 0;
+            const char* end = text.data() + text.size();
+            const auto r = std::from_chars(text.data(), end, v);
+            if (text.empty() || r.ec != std::errc() || r.ptr != end || !std::isfinite(v))
+              return "'" + text + "' is not a finite number of degrees";
+            return "";
+          },
+          "DEGREES"))
+      ->each([this](const std::string&) { jaw_given = true; });
 }
 
 ControlRequest ControlArgs::request() const {
@@ -81,29 +93,6 @@ void print_warnings(const World& world) {
   if (!world.verbose) return;
   for (const auto& w : world.warnings) std::cerr << "physface: warning: " << w << "\n";
 }
-
-namespace {
-
-// an output file's directory exists and is writable: checked before any work is done
-void check_output_directory(const std::string& path) {
-  const fs::path p(path);
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw UsageError{path + ": the directory " + dir.string() + " does not exist"};
-  if (access(dir.c_str(), W_OK) != 0) throw UsageError{path + ": the directory " + dir.string() + " is not writable"};
-  if (fs::is_directory(p, ec)) throw UsageError{path + ": is a directory"};
-}
-
-void check_output_path(const std::string& path) {
-  check_output_directory(path);
-  const fs::path p(path);
-  bool ok_ext = false;
-  std::string ext = p.extension().string();
-  for (const auto& e : mesh_output_extensions()) ok_ext = ok_ext || e == ext;
-  if (!ok_ext) throw UsageError{path + ": unknown mesh format '" + ext + "' (use .obj, .ply or .stl)"};
-}
-
-}  // namespace
 
 Runner add_info(CLI::App& app) {
   auto* sub = app.add_subcommand("info", "print the lattice of a scene: nodes, springs and elements per layer");
@@ -186,7 +175,10 @@ Runner add_equilibrium(CLI::App& app) {
   sub->add_option("--summary-json", *json, "also write the run summary as JSON here");
   return [args, controls, out, json] {
     check_output_path(*out);
-    if (!json->empty()) check_output_directory(*json);
+    if (!json->empty()) {
+      check_output_directory(*json);
+      check_distinct_outputs(*out, *json, "--summary-json");
+    }
     const ControlRequest request = controls->request();
     World w;
     load_world_or_throw(*args, &w);
@@ -235,6 +227,7 @@ Runner add_compare(CLI::App& app) {
   sub->add_option("B", *b, "second mesh")->required();
   sub->add_option("--tol", *tol, "largest allowed vertex distance (mesh units)")->capture_default_str();
   return [a, b, tol] {
+    if (!std::isfinite(*tol) || *tol < 0) throw UsageError{"--tol " + std::to_string(*tol) + ": must be a finite distance >= 0"};
     TriMesh ma, mb;
     std::vector<std::string> warnings;
     if (Status s = read_mesh(*a, &ma, warnings); !s) throw UsageError{s.message};

@@ -18,6 +18,7 @@ struct SceneArgs {
   std::string integrator;
   std::string solver;  // static | newton | dynamic: how stills settle (equilibrium.solver)
   double dt = 0;
+  bool dt_given = false;
   std::vector<std::string> set;
   bool verbose = false;
   void add(CLI::App* app);

@@ -42,7 +42,16 @@ int main(int argc, char** argv) {
   }
   try {
     for (auto& [sub, run] : commands)
-      if (sub->parsed()) return run();
+      if (sub->parsed()) {
+        const int code = run();
+        // a report the user asked for that never arrived (a full disk, a closed pipe) is a failure
+        std::cout.flush();
+        if (!std::cout) {
+          std::cerr << "physface: could not write to standard output\n";
+          return 2;
+        }
+        return code;
+      }
   } catch (const UsageError& e) {
     std::cerr << "physface: " << e.message << "\n";
     return 2;

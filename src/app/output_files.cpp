@@ -1,5 +1,6 @@
 // Output files that a failure leaves complete or absent (see output_files.h).
 #include "app/output_files.h"
+#include "physface/io/mesh_io.h"
 #include "physface/io/temporary_file.h"
 
 #include <unistd.h>
@@ -31,6 +32,32 @@ Status write_text_file(const std::string& path, const std::string& text) {
     return Status::error(path + ": cannot be written (" + ec.message() + ")");
   }
   return Status::success();
+}
+
+// an output file's directory exists and is writable: checked before any work is done
+void check_output_directory(const std::string& path) {
+  const fs::path p(path);
+  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw UsageError{path + ": the directory " + dir.string() + " does not exist"};
+  if (access(dir.c_str(), W_OK) != 0) throw UsageError{path + ": the directory " + dir.string() + " is not writable"};
+  if (fs::is_directory(p, ec)) throw UsageError{path + ": is a directory"};
+}
+
+void check_output_path(const std::string& path) {
+  check_output_directory(path);
+  const fs::path p(path);
+  bool ok_ext = false;
+  std::string ext = p.extension().string();
+  for (const auto& e : mesh_output_extensions()) ok_ext = ok_ext || e == ext;
+  if (!ok_ext) throw UsageError{path + ": unknown mesh format '" + ext + "' (use .obj, .ply or .stl)"};
+}
+
+void check_distinct_outputs(const std::string& first, const std::string& second, const std::string& option) {
+  std::error_code ea, eb;
+  const auto a = std::filesystem::weakly_canonical(first, ea), b = std::filesystem::weakly_canonical(second, eb);
+  if ((!ea && !eb && a == b) || first == second)
+    throw UsageError{option + " " + second + ": the same file as the output " + first + " (one would replace the other)"};
 }
 
 void write_text_file_or_throw(const std::string& path, const std::string& text) {

@@ -14,6 +14,17 @@ Status write_text_file(const std::string& path, const std::string& text);
 /// write_text_file, throwing UsageError with its message on failure.
 void write_text_file_or_throw(const std::string& path, const std::string& text);
 
+/// An output file's directory exists and is writable and the path is not a directory: checked
+/// before any work is done (throws UsageError naming the path).
+void check_output_directory(const std::string& path);
+
+/// check_output_directory, and the extension is a mesh format write_mesh writes.
+void check_output_path(const std::string& path);
+
+/// Throws UsageError if the second output of a command is the same file as the first (one would
+/// silently replace the other): "--summary-json out.obj: the same file as the output out.obj".
+void check_distinct_outputs(const std::string& first, const std::string& second, const std::string& option);
+
 /// An output directory written in a hidden staging directory next to it and moved into place by
 /// commit(); destroyed uncommitted (an error) it removes everything it wrote.
 class StagedDirectory {

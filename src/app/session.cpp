@@ -69,6 +69,10 @@ Status load_world(const std::string& scene_name, const std::vector<std::string>&
 
 namespace {
 
+// the dynamic ramp's step budget: 0.5 s at dt 0.02 is 25 steps, at refine 4 6,400; beyond 10^7 a
+// dt or ramp_time is a mistake, refused before any work
+constexpr std::int64_t kMaxRampSteps = 10'000'000;
+
 // Newton's polish of a static solve: far below any tolerance a user sets, above round-off
 constexpr Real kPolishTolerance = 1e-10;
 
@@ -86,11 +90,27 @@ EquilibriumSummary settle_dynamic(const World& w, const Controls& controls, Real
                                   const EquilibriumProgress& progress) {
   const SimOptions& opt = w.scene.sim;
   const Real ramp = w.scene.equilibrium.ramp_time * (1 - f0);
-  const auto ramp_steps = static_cast<std::int64_t>(std::ceil(ramp / opt.dt));
+  // the step count in checked form: a dt of 1e-300 must not overflow it, nor 1e-9 run for hours silently
+  const Real wanted = std::ceil(ramp / opt.dt);
+  const auto ramp_steps = wanted <= static_cast<Real>(kMaxRampSteps) ? static_cast<std::int64_t>(wanted) : kMaxRampSteps + 1;
+  const int check_every = w.scene.equilibrium.check_every;
   for (std::int64_t k = 1; k <= ramp_steps; ++k) {
     const Real f = f0 + (1 - f0) * static_cast<Real>(k) / static_cast<Real>(ramp_steps);
     apply_controls(w.model, w.rig, scaled_controls(controls, f), state);
     step(w.model, opt, state, scratch);
+    // the watchdog watches the ramp too: a run can diverge before the controls are all in
+    if (k % check_every == 0 || k == ramp_steps) {
+      const WatchdogReport report = check_state(w.model, opt, w.scene.watchdog, state);
+      if (!report.ok) {
+        EquilibriumSummary sum;
+        sum.termination = Termination::diverged;
+        sum.steps = k;
+        sum.sim_time = state.t;
+        sum.watchdog = report;
+        sum.message = watchdog_message(w.model, opt, state, report) + " (during the control ramp)";
+        return sum;
+      }
+    }
   }
   apply_controls(w.model, w.rig, controls, state);
   EquilibriumSummary sum = run_to_equilibrium(w.model, opt, w.scene.equilibrium, w.scene.watchdog, state, scratch, progress);
@@ -109,6 +129,13 @@ Status settle(const World& w, const ControlRequest& request, SettleResult* out, 
   out->statics = StaticSummary{};
   out->note.clear();
   if (eq.solver == EquilibriumSolver::dynamic) {
+    const Real ramp_steps = std::ceil(eq.ramp_time / w.scene.sim.dt);
+    if (!(ramp_steps <= static_cast<Real>(kMaxRampSteps))) {
+      std::ostringstream msg;
+      msg << w.scene.source << ": equilibrium.ramp_time " << eq.ramp_time << " at sim.dt " << w.scene.sim.dt << " is "
+          << ramp_steps << " steps, more than the " << kMaxRampSteps << " a ramp may take; raise the dt or shorten the ramp";
+      return Status::error(msg.str());
+    }
     out->summary = settle_dynamic(w, out->controls, 0, out->state, scratch, progress);
     return Status::success();
   }

@@ -1,4 +1,5 @@
 #pragma once
+#include <filesystem>
 // Strict reading of TOML tables: every key must be known, every value of the right type and range;
 // every error names file:line:column and the dotted key (toml++ keeps the source position of each node).
 #include <toml++/toml.h>
@@ -172,6 +173,8 @@ class TomlTable {
 
 /// Parses a TOML file; errors carry file:line:column.
 inline Status parse_toml_file(const std::string& path, toml::table* out) {
+  std::error_code ec;
+  if (std::filesystem::is_directory(path, ec)) return Status::error(path + ": is a directory, not a TOML file");
   try {
     *out = toml::parse_file(path);
   } catch (const toml::parse_error& e) {

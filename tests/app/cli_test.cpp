@@ -233,3 +233,53 @@ TEST(Solver, AStaticSolveThatDoesNotConvergeFallsBackToTheDynamicRelaxationAndSa
   EXPECT_NE(j.find("\"solver\": \"dynamic\""), std::string::npos) << j;
   EXPECT_EQ(run("equilibrium --solver bogus -o " + out).code, 2);
 }
+
+// hostile arguments (issue 23): one line, exit 2 (or the watchdog's 3), nothing written
+TEST(HostileArguments, AreRefusedUpFrontWithOneLineAndNoOutput) {
+  const std::string out = tmp("hostile.obj");
+  fs::remove(out);
+  struct Case {
+    std::string args;
+    int code;
+    const char* says;
+  };
+  const std::vector<Case> cases = {
+      {"equilibrium --jaw '' -o " + out, 2, "--jaw: '' is not a finite number"},
+      {"equilibrium --jaw nan -o " + out, 2, "--jaw: 'nan' is not a finite number"},
+      {"equilibrium --dt 0 -o " + out, 2, "sim.dt: 0 is out of range"},
+      {"equilibrium --dt -0 -o " + out, 2, "sim.dt: -0 is out of range"},
+      {"equilibrium -o " + out + " --summary-json " + out, 2, "the same file as the output"},
+      {"equilibrium --solver dynamic --dt 1e-300 -o " + out, 2, "steps, more than the 10000000 a ramp may take"},
+      {"equilibrium --solver dynamic --dt 0.2 --set equilibrium.ramp_time=50.0 --expression surprise -o " + out, 3,
+       "diverged at step 10"},
+      {"compare " + golden("lattice.obj") + " " + golden("lattice.obj") + " --tol nan", 2, "--tol nan: must be a finite"},
+      {"compare " + golden("lattice.obj") + " " + golden("lattice.obj") + " --tol -1", 2, "must be a finite distance >= 0"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.args);
+    const CliRun q = run(c.args);
+    EXPECT_EQ(q.code, c.code) << q.output;
+    EXPECT_NE(q.output.find(c.says), std::string::npos) << q.output;
+    EXPECT_FALSE(fs::exists(out));
+  }
+  // a directory where a TOML file belongs, and an animation's output directory not made for nothing
+  const std::string anim = tmp("hostile_anim");
+  fs::remove_all(anim);
+  const CliRun a = run("animate --script " + fs::temp_directory_path().string() + " -o " + anim);
+  EXPECT_EQ(a.code, 2) << a.output;
+  EXPECT_NE(a.output.find("is a directory, not a TOML file"), std::string::npos) << a.output;
+  EXPECT_FALSE(fs::exists(anim));
+  // a bad --mesh-out is found before the still is drawn
+  const std::string png = tmp("hostile.png");
+  fs::remove(png);
+  const CliRun m = run("render --mesh-out " + tmp("x.txt") + " -o " + png);
+  EXPECT_EQ(m.code, 2) << m.output;
+  EXPECT_FALSE(fs::exists(png));
+  // a report that cannot be written is a failure
+  std::string to_full = "(";  // a subshell, so that its stderr still reaches the test
+  to_full += PHYSFACE_BINARY;
+  to_full += " info > /dev/full)";
+  const CliRun full = physface::test::run_shell(to_full);
+  EXPECT_EQ(full.code, 2) << full.output;
+  EXPECT_NE(full.output.find("could not write to standard output"), std::string::npos) << full.output;
+}
