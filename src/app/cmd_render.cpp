@@ -34,12 +34,8 @@ void add_view_args(CLI::App* sub, ViewArgs* v) {
 }
 
 void check_png_path(const std::string& path) {
-  const fs::path p(path);
-  const fs::path dir = p.has_parent_path() ? p.parent_path() : fs::path(".");
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec)) throw UsageError{path + ": the directory " + dir.string() + " does not exist"};
-  if (access(dir.c_str(), W_OK) != 0) throw UsageError{path + ": the directory " + dir.string() + " is not writable"};
-  if (p.extension() != ".png") throw UsageError{path + ": stills are written as .png"};
+  check_output_directory(path);
+  if (fs::path(path).extension() != ".png") throw UsageError{path + ": stills are written as .png"};
 }
 
 // settles and reports a failure in one line; false if it did not settle
