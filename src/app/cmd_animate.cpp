@@ -1,5 +1,6 @@
 // physface animate: runs an animation script through the simulation at the scene's dt and writes
 // a frame every `frame_every` steps (video, PNG frames, and/or surface meshes).
+#include <cctype>
 #include <cmath>
 #include <chrono>
 #include <filesystem>
@@ -42,9 +43,14 @@ Runner add_animate(CLI::App& app) {
   sub->add_option("--size", view->size, "image size WxH")->capture_default_str();
   return [=] {
     const auto t0 = std::chrono::steady_clock::now();
-    const std::string ext = fs::path(*out).extension().string();
+    std::string ext = fs::path(*out).extension().string();
+    for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     const bool to_video = ext == ".mp4" || ext == ".avi";
     std::error_code ec;
+    // `-o clip.gif` must not become a directory of PNGs named clip.gif
+    if (!to_video && !ext.empty() && !fs::is_directory(*out, ec))
+      throw UsageError{*out + ": '" + ext + "' is not a video format animate writes (use .mp4 or .avi, or a directory "
+                       "name without an extension for PNG frames)"};
     if (to_video) {
       if (*meshes || *no_render) throw UsageError{*out + ": --meshes and --no-render need a directory as output"};
       const fs::path dir = fs::path(*out).has_parent_path() ? fs::path(*out).parent_path() : fs::path(".");

@@ -162,6 +162,14 @@ TEST(AnimateCli, WritesAFrameEveryNStepsAndMeshesWithoutGl) {
   ASSERT_EQ(f.code, 0) << f.output;
   EXPECT_TRUE(fs::exists(d + "/fine/frame_000004.obj"));
   EXPECT_FALSE(fs::exists(d + "/fine/frame_000005.obj"));
+  // an unknown video format is refused, not made into a directory of frames; the case of .MP4 does not matter
+  const Out gif = sh("animate --script " + d + "/s.toml -o " + d + "/clip.gif");
+  EXPECT_EQ(gif.code, 2) << gif.output;
+  EXPECT_NE(gif.output.find("'.gif' is not a video format"), std::string::npos) << gif.output;
+  EXPECT_FALSE(fs::exists(d + "/clip.gif"));
+  const Out upper = sh("animate --script " + d + "/s.toml --size 64x64 -o " + d + "/clip.MP4");
+  EXPECT_EQ(upper.code, 0) << upper.output;
+  EXPECT_TRUE(fs::is_regular_file(d + "/clip.MP4"));
   std::ofstream(d + "/bad.toml") << "[script]\nduration = 1.0\n[[event]]\nmuscle = \"no_such\"\n";
   const Out b = sh("animate --script " + d + "/bad.toml -o " + d + "/x");
   EXPECT_EQ(b.code, 2);
