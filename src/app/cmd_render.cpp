@@ -40,7 +40,8 @@ void check_png_path(const std::string& path) {
 
 // settles and reports a failure in one line; false if it did not settle
 bool settle_or_report(const World& w, const ControlRequest& req, const std::string& what, SettleResult* r) {
-  if (Status s = settle(w, req, r, progress_every(10.0, std::cerr, w)); !s) throw UsageError{s.message};
+  if (Status s = settle(w, req, r, progress_every(10.0, std::cerr, w), static_progress_every(10.0, std::cerr, w)); !s)
+    throw UsageError{s.message};
   if (!r->note.empty()) std::cerr << "physface: " << what << ": " << r->note << "\n";
   if (!r->summary.usable()) {
     std::cerr << "physface: " << what << ": " << r->summary.message << "\n";

@@ -184,7 +184,8 @@ Runner add_equilibrium(CLI::App& app) {
     load_world_or_throw(*args, &w);
     print_warnings(w);
     SettleResult r;
-    if (Status s = settle(w, request, &r, progress_every(10.0, std::cerr, w)); !s) throw UsageError{s.message};
+    if (Status s = settle(w, request, &r, progress_every(10.0, std::cerr, w), static_progress_every(10.0, std::cerr, w)); !s)
+      throw UsageError{s.message};
     if (!r.note.empty()) std::cerr << "physface: " << r.note << "\n";
     const auto& sum = r.summary;
     if (!sum.usable()) {

@@ -120,7 +120,8 @@ EquilibriumSummary settle_dynamic(const World& w, const Controls& controls, Real
 
 }  // namespace
 
-Status settle(const World& w, const ControlRequest& request, SettleResult* out, const EquilibriumProgress& progress) {
+Status settle(const World& w, const ControlRequest& request, SettleResult* out, const EquilibriumProgress& progress,
+              const StaticProgress& static_progress) {
   if (Status s = resolve_controls(w.rig, w.facs, request, &out->controls); !s) return s;
   out->state = make_rest_state(w.model);
   SimScratch scratch = make_scratch(w.model);
@@ -164,6 +165,8 @@ Status settle(const World& w, const ControlRequest& request, SettleResult* out, 
     // an intermediate load only starts the next one: a looser tolerance
     so.tol_force = last ? eq.static_tol_force : 100 * eq.static_tol_force;
     if (!newton) so.max_iterations = 20000;
+    if (static_progress)
+      so.on_iteration = [&, k](int iterations, Real max_force) { static_progress(k, eq.load_steps, iterations, max_force); };
     const StaticSummary one = newton ? solve_static(w.model, so, out->state, scratch)
                                      : solve_static_lbfgs(w.model, so, out->state, scratch);
     add(one);
@@ -229,6 +232,21 @@ std::string settle_account(const World& w, const SettleResult& r) {
     << " s; residual force " << std::scientific << std::setprecision(2) << sum.final_residual.max_force << ", speed "
     << sum.final_residual.max_speed;
   return o.str();
+}
+
+StaticProgress static_progress_every(double seconds, std::ostream& out, const World& w) {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  auto last = start;
+  return [=, &out, &w](int load_step, int load_steps, int iterations, Real max_force) mutable {
+    const auto now = Clock::now();
+    if (std::chrono::duration<double>(now - last).count() < seconds) return;
+    last = now;
+    out << "physface: solving scene '" << w.scene.name << "': load step " << load_step << "/" << load_steps << ", "
+        << iterations << " " << equilibrium_solver_name(w.scene.equilibrium.solver) << " iterations, largest force "
+        << max_force << " (tolerance " << w.scene.equilibrium.static_tol_force << "), "
+        << std::lround(std::chrono::duration<double>(now - start).count()) << " s" << std::endl;
+  };
 }
 
 EquilibriumProgress progress_every(double seconds, std::ostream& out, const World& w) {

@@ -166,6 +166,7 @@ StaticSummary solve_static(const FaceModel& model, const StaticOptions& opt, Sim
     static_forces(model, s.x.data(), target, scr.f.data(), scr.springs);
     sum.max_force = mobile_residual(model, c, scr.f, r, &sum.worst_node);
     sum.history.push_back(sum.max_force);
+    if (opt.on_iteration) opt.on_iteration(sum.iterations, sum.max_force);
     if (!std::isfinite(sum.max_force)) return finish(StaticStop::singular, "a NaN or infinite force");
   }
   if (sum.max_force < opt.tol_force) return finish(StaticStop::converged, "");
@@ -262,6 +263,7 @@ StaticSummary solve_static_lbfgs(const FaceModel& model, const StaticOptions& op
     g.swap(gn);
     e = en;
     sum.iterations = it + 1;
+    if (opt.on_iteration && sum.iterations % 10 == 0) opt.on_iteration(sum.iterations, max_force(g));
   }
   sum.max_force = max_force(g);
   scatter(x);

@@ -237,6 +237,19 @@ TEST(Settle, ReportsProgressAfterEachCheckAndPrintsItWhenAsked) {
   EXPECT_NE(text.find("(tol_speed 0.002)"), std::string::npos) << text.substr(0, 400);
 }
 
+TEST(Settle, AStaticSolveReportsItsProgressToo) {
+  // a refined static solve runs for minutes: it prints its load step, iterations and residual
+  std::ostringstream out;
+  SettleResult res;
+  ASSERT_TRUE(settle(face(), expression("happiness"), &res, {}, static_progress_every(0.0, out, face())).ok);
+  ASSERT_TRUE(res.summary.usable());
+  const std::string text = out.str();
+  EXPECT_NE(text.find("physface: solving scene 'face': load step 1/4, 10 static iterations, largest force "),
+            std::string::npos) << text.substr(0, 400);
+  EXPECT_NE(text.find("load step 4/4"), std::string::npos);
+  EXPECT_NE(text.find("(tolerance 1e-06)"), std::string::npos);
+}
+
 TEST(Expressions, SettleToTheSameFaceOnEveryKernelInstructionSet) {
   // the face goldens (tests/golden, compared at 1e-6) must hold on a CPU without AVX-512: the
   // AVX2 and scalar kernels round differently, and the settled faces differ only by round-off

@@ -39,8 +39,12 @@ struct SettleResult {
   StaticSummary statics;            // the static solve's account over all load steps
   std::string note;                 // a fallback to report on stderr, else empty
 };
+/// Called during a static solve: the load step (1..n of n), the iterations of this step so far and
+/// the largest residual force.
+using StaticProgress = std::function<void(int load_step, int load_steps, int iterations, Real max_force)>;
+
 Status settle(const World& world, const ControlRequest& request, SettleResult* result,
-              const EquilibriumProgress& progress = {});
+              const EquilibriumProgress& progress = {}, const StaticProgress& static_progress = {});
 
 /// "with static in 1073 iterations (4 load steps), wall 0.32 s; residual force
 /// 3.1e-07", or the dynamic relaxation's steps, simulated time and residual: for a command's report.
@@ -53,6 +57,10 @@ std::string settle_work(const SettleResult& result);
 /// `seconds` of wall time have passed since the last, with the simulated time, the residual
 /// against the tolerances and the steps so far.
 EquilibriumProgress progress_every(double seconds, std::ostream& out, const World& world);
+
+/// The static solve's progress line, every `seconds` of wall time: "physface: solving scene 'face':
+/// load step 2/4, 3000 static iterations, largest force 1.2e-04 (tolerance 1e-06), 20 s".
+StaticProgress static_progress_every(double seconds, std::ostream& out, const World& world);
 
 /// The epidermis positions of a state (3 x n_surface), in the input mesh's vertex order.
 Matrix3X surface_positions(const FaceModel& model, const SimState& state);

@@ -7,6 +7,7 @@
 // factorisation). Warm-starts from the state's positions, with the controls already
 // applied (drive targets and prescribed nodes); load continuation over the controls is the caller's
 // (session.cpp), because the controls live above the simulation core.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -15,6 +16,8 @@
 namespace physface {
 
 struct StaticOptions {
+  // called after every iteration with its number and the largest residual force (progress reports)
+  std::function<void(int iteration, Real max_force)> on_iteration;
   Real tol_force = 1e-6;     // converged when the largest residual force on a mobile node is below this
   int max_iterations = 60;   // Newton iterations
   int max_line_search = 40;  // halvings of a step before the solve stops as stalled
