@@ -99,6 +99,7 @@ class ControlPanel {
   // settings
   const std::string& view() const { return view_; }
   int steps_per_frame() const { return options_.steps_per_frame; }
+  bool quasi_static() const { return options_.quasi_static; }
   Real emphasis() const { return emphasis_; }
   const std::string& active_expression() const { return expression_; }
   const std::string& folder() const { return options_.folder; }

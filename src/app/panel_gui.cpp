@@ -474,10 +474,14 @@ void PanelWindow::compose(const Image& face) {
   std::string state = panel_.diverged() ? "DIVERGED" : panel_.paused() ? "paused" : "running";
   if (quitting_) state = "quitting";
   const EquilibriumOptions& eq = world_.scene.equilibrium;
-  const bool settled = residual_.max_force <= eq.tol_force && residual_.max_speed <= eq.tol_speed &&
-                       panel_.applied().contraction == panel_.target().contraction &&
-                       panel_.applied().jaw_deg == panel_.target().jaw_deg;
-  const std::string l1 = "t " + fixed(panel_.state().t, 2) + " s    " + fixed(steps_per_s_, 0) + " steps/s    " +
+  const bool settled = panel_.quasi_static()
+                           ? panel_.live_settled()
+                           : residual_.max_force <= eq.tol_force && residual_.max_speed <= eq.tol_speed &&
+                                 panel_.applied().contraction == panel_.target().contraction &&
+                                 panel_.applied().jaw_deg == panel_.target().jaw_deg;
+  // quasi-static: the pose is solved, not simulated in time; the rate is of solver iterations
+  const std::string l1 = (panel_.quasi_static() ? "quasi-static    " + fixed(steps_per_s_, 0) + " iterations/s    "
+                                                : "t " + fixed(panel_.state().t, 2) + " s    " + fixed(steps_per_s_, 0) + " steps/s    ") +
                          fixed(fps_, 1) + " frames/s    " + state;
   std::string l2 = "residual force " + sci(residual_.max_force) + ", speed " + sci(residual_.max_speed) +
                    (panel_.diverged() ? "" : settled ? "  (settled)" : "  (settling)") + "    view " + panel_.view();
@@ -654,7 +658,8 @@ int PanelWindow::run() {
   const double secs = ms_since(t_start) / 1000.0;
   std::ostringstream s;
   s << "panel: " << total_frames << " frames in " << fixed(secs, 1) << " s: " << fixed(total_frames / secs, 1)
-    << " frames/s displayed, " << fixed(total_steps / secs, 0) << " steps/s; per frame: simulate "
+    << " frames/s displayed, " << fixed(total_steps / secs, 0) << (panel_.quasi_static() ? " solver iterations/s" : " steps/s")
+    << "; per frame: " << (panel_.quasi_static() ? "solve " : "simulate ")
     << fixed(total_frames ? sim_ms / total_frames : 0, 1) << " ms, draw and show "
     << fixed(total_frames ? draw_ms / total_frames : 0, 1) << " ms, longest gap between frames "
     << fixed(longest_gap_ms, 1) << " ms";
