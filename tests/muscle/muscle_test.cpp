@@ -200,10 +200,12 @@ INSTANTIATE_TEST_SUITE_P(AllSix, RefinedExpression,
 TEST(SlowExpressions, SadnessSettlesOnTheTwiceRefinedFaceWithEveryElementRightSideOut) {
   // refine 2 (27,264 elements; dt 0.02 / 16): before its skin and volume terms followed the
   // refinement, sadness settled with an inverted element (and happiness and anger diverged).
-  // It takes 3-4 minutes with the dynamic settle, over the suite's one-minute limit per test, so it
-  // runs only with `./scripts/test --slow` (the static solver of issue 19 is what brings it back)
+  // The dynamic settle took 3-8 minutes, the default static solve 79-106 s. Solved to a residual of
+  // 1e-4 (still 5x below the dynamic settle's tolerance) in 2 load steps it takes about 31 s; it
+  // stays under `./scripts/test --slow`, since a loaded CI machine can double that
   World fine;
-  ASSERT_TRUE(load_world("face", {"scene.refine=2", "sim.threads=2"}, &fine).ok);
+  ASSERT_TRUE(load_world("face", {"scene.refine=2", "sim.threads=2", "equilibrium.static_tol_force=1e-4",
+                                  "equilibrium.load_steps=2"}, &fine).ok);
   EXPECT_DOUBLE_EQ(fine.scene.sim.dt, 0.02 / 16);
   const auto coarse = settle_with(expression("sadness"));
   SettleResult res;
