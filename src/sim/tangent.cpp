@@ -96,21 +96,20 @@ void add_tangent(const FaceModel& model, const Real* x, TangentCache& c, Real sc
     add_tangent_block(c, off[2], B, -scale, c.dof_of_node[j] >= 0 ? c.dof_of_node[j] : 0);
     add_tangent_block(c, off[3], B, -scale, c.dof_of_node[i] >= 0 ? c.dof_of_node[i] : 0);
   }
-  // volume: the Gauss-Newton part
+  // volume: the Gauss-Newton part, and when exact the volume's curvature
+  auto gradient = [](int n_nodes, const Vec3* p, Vec3* g) { return n_nodes == 4 ? volume::tet(p, g) : volume::prism(p, g); };
+  Eigen::Matrix<Real, 18, 18> H;
   for (std::size_t v = 0; v < model.volumes.size(); ++v) {
     const auto& e = model.volumes[v];
     Vec3 p[6], g[6];
     for (int a = 0; a < e.n_nodes; ++a) p[a] = Vec3(x[3 * e.node[a]], x[3 * e.node[a] + 1], x[3 * e.node[a] + 2]);
-    if (e.n_nodes == 4) volume::tet(p, g);
-    else volume::prism(p, g);
+    const Real vol = gradient(e.n_nodes, p, g);
     Eigen::Matrix<Real, 3, 6> G;
     for (int a = 0; a < e.n_nodes; ++a) G.col(a) = g[a];
     const Real w = e.stiffness / std::abs(e.rest_volume);
-    // exact: the volume's own curvature times the volume error, w (V - V0) d2V/dx2, by central
-    // differences of the closed-form gradient (V is a cubic in the positions)
-    Eigen::Matrix<Real, 18, 18> H = Eigen::Matrix<Real, 18, 18>::Zero();
     if (exact) {
-      const Real vol = e.n_nodes == 4 ? volume::tet(p, g) : volume::prism(p, g);
+      // w (V - V0) d2V/dx2 by central differences of the closed-form gradient (V is a cubic in the
+      // positions, its gradient a quadratic, for which central differences are exact)
       const Real err = vol - e.rest_volume;
       Real size = 0;
       for (int a = 1; a < e.n_nodes; ++a) size = std::max(size, (p[a] - p[0]).norm());
@@ -120,12 +119,11 @@ void add_tangent(const FaceModel& model, const Real* x, TangentCache& c, Real sc
           Vec3 q[6], gp[6], gm[6];
           for (int i = 0; i < e.n_nodes; ++i) q[i] = p[i];
           q[a][k] += step;
-          if (e.n_nodes == 4) volume::tet(q, gp); else volume::prism(q, gp);
+          gradient(e.n_nodes, q, gp);
           q[a][k] -= 2 * step;
-          if (e.n_nodes == 4) volume::tet(q, gm); else volume::prism(q, gm);
+          gradient(e.n_nodes, q, gm);
           for (int b = 0; b < e.n_nodes; ++b) H.block<3, 1>(3 * b, 3 * a + k) = err * (gp[b] - gm[b]) / (2 * step);
         }
-      if (e.n_nodes == 4) volume::tet(p, g); else volume::prism(p, g);
     }
     for (int a = 0; a < e.n_nodes; ++a)
       for (int b = 0; b < e.n_nodes; ++b) {
