@@ -18,6 +18,11 @@
 namespace physface {
 
 namespace {
+// the head's unknowns after the parameters: translation x, y (px), roll (rad), log of the zoom
+constexpr Index kHeadParameters = 4;
+}  // namespace
+
+namespace {
 
 constexpr Real kNaN = std::numeric_limits<Real>::quiet_NaN();
 constexpr Real kPi = 3.14159265358979323846;
@@ -85,6 +90,29 @@ Similarity2 register_similarity(const FeatureResponse& r, const std::vector<Feat
   }
   return sim;
 }
+
+}  // namespace
+
+Similarity2 fit_similarity(const Matrix2X& from, const Matrix2X& to) {
+  Similarity2 out;
+  const Index n = from.cols();
+  if (n < 2 || to.cols() != n) return out;
+  const Eigen::Vector2d ms = from.rowwise().mean(), md = to.rowwise().mean();
+  Real sxx = 0, a = 0, b = 0;
+  for (Index i = 0; i < n; ++i) {
+    const Eigen::Vector2d s = from.col(i) - ms, d = to.col(i) - md;
+    sxx += s.squaredNorm();
+    a += s.dot(d);
+    b += s.x() * d.y() - s.y() * d.x();
+  }
+  if (!(sxx > 0)) return out;
+  out.angle = std::atan2(b, a);
+  out.scale = std::hypot(a, b) / sxx;
+  out.t = md - out.linear() * ms;
+  return out;
+}
+
+namespace {
 
 FeatureResponse registered(const FeatureResponse& r, const Similarity2& s) {
   FeatureResponse out = r;
@@ -376,7 +404,7 @@ Status start_calibration(const EstimatorOptions& options, const std::vector<Feat
 
 ModelEstimator::ModelEstimator(const FeatureResponse& response, const EstimatorOptions& options)
     : response_(response), options_(options) {
-  x_ = Eigen::VectorXd::Zero(static_cast<Index>(response.params.size()) + 3);
+  x_ = Eigen::VectorXd::Zero(static_cast<Index>(response.params.size()) + kHeadParameters);
   // identifiability: the largest motion a parameter's full range gives any outline point
   for (std::size_t p = 0; p < response.params.size(); ++p) {
     const Real u = response.params[p].upper;
@@ -423,7 +451,7 @@ Status ModelEstimator::calibrate(const std::vector<FeatureContour>& contours) {
     offset_.push_back(outline_offsets(rc.rest, *t, options_.max_match_distance));
     for (Real o : offset_.back()) used += std::isfinite(o) ? 1 : 0;
   }
-  if (used < static_cast<int>(response_.params.size()) + 3)
+  if (used < static_cast<int>(response_.params.size()) + kHeadParameters)
     return Status::error("the tracked contours do not match the model's features (only " + std::to_string(used) +
                          " outline points within " + std::to_string(options_.max_match_distance) + " px)");
   x_.setZero();
@@ -438,16 +466,17 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
     out.status = Status::error("model estimator: calibrate() on the first frame first");
     return out;
   }
-  Eigen::VectorXd lower(P + 3), upper(P + 3);
+  Eigen::VectorXd lower(P + kHeadParameters), upper(P + kHeadParameters);
   for (Index p = 0; p < P; ++p) {
     lower[p] = response_.params[static_cast<std::size_t>(p)].lower;
     upper[p] = response_.params[static_cast<std::size_t>(p)].upper;
   }
-  for (Index k = P; k < P + 3; ++k) {
+  for (Index k = P; k < P + kHeadParameters; ++k) {
     lower[k] = -std::numeric_limits<Real>::infinity();
     upper[k] = std::numeric_limits<Real>::infinity();
   }
   if (!options_.estimate_head_rotation) lower[P + 2] = upper[P + 2] = 0;
+  if (!options_.estimate_head_scale) lower[P + 3] = upper[P + 3] = 0;
   std::vector<const FeatureContour*> tracked;
   for (const ResponseContour& rc : response_.contours) tracked.push_back(find_tracked(contours, rc.name));
   const Eigen::Vector2d centre = response_.head_centre;
@@ -472,6 +501,7 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
       for (Index p = 0; p < P; ++p) c[static_cast<std::size_t>(p)] = x_[p];
       const Eigen::Vector2d t(x_[P], x_[P + 1]);
       const Real roll = x_[P + 2];
+      const Real zoom = std::exp(x_[P + 3]);
       const Eigen::Matrix2d R = rotation(roll), dR = rotation_derivative(roll);
       std::vector<Eigen::VectorXd> rows;
       std::vector<Real> res;
@@ -507,25 +537,26 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
           const Real off = offset_[k][static_cast<std::size_t>(j)];
           if (!std::isfinite(off)) continue;
           const Eigen::Vector2d local = Eigen::Vector2d(q0.col(j)) - centre;
-          const Eigen::Vector2d q = R * local + centre + t;
+          const Eigen::Vector2d q = zoom * (R * local) + centre + t;
           Index& hint = hint_[k][static_cast<std::size_t>(j)];
           const CurveMatch m = closest_on_polyline(tracked[k]->points, tracked[k]->closed, q, hint, 12);
           hint = m.segment;
           if (!m.interior || m.distance > options_.max_match_distance) continue;
           const Real r = m.normal.dot(q - m.point) - off;
-          Eigen::VectorXd row(P + 3);
-          for (Index p = 0; p < P; ++p) row[p] = m.normal.dot(R * dq[static_cast<std::size_t>(p)].col(j));
+          Eigen::VectorXd row(P + kHeadParameters);
+          for (Index p = 0; p < P; ++p) row[p] = zoom * m.normal.dot(R * dq[static_cast<std::size_t>(p)].col(j));
           row[P] = m.normal.x();
           row[P + 1] = m.normal.y();
-          row[P + 2] = m.normal.dot(dR * local);
+          row[P + 2] = zoom * m.normal.dot(dR * local);
+          row[P + 3] = zoom * m.normal.dot(R * local);
           const Real wc = std::sqrt(std::min(wk[static_cast<std::size_t>(j)], weight_[k][static_cast<std::size_t>(j)]));
           rows.push_back(wc * row);
           res.push_back(wc * r);
         }
       }
-      if (static_cast<Index>(rows.size()) < P + 3)
+      if (static_cast<Index>(rows.size()) < P + kHeadParameters)
         return Status::error("model estimator: only " + std::to_string(rows.size()) + " outline points matched");
-      Eigen::MatrixXd A(rows.size(), P + 3);
+      Eigen::MatrixXd A(rows.size(), P + kHeadParameters);
       Eigen::VectorXd b(rows.size());
       Real ss = 0;
       for (std::size_t i = 0; i < rows.size(); ++i) {
@@ -551,7 +582,7 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
       Real mean_u = 0;
       for (Index p = 0; p < P; ++p) mean_u += diag[p] * (upper[p] - lower[p]) * (upper[p] - lower[p]);
       mean_u /= static_cast<Real>(P);
-      Eigen::VectorXd lambda = Eigen::VectorXd::Zero(P + 3), mu = Eigen::VectorXd::Zero(P + 3);
+      Eigen::VectorXd lambda = Eigen::VectorXd::Zero(P + kHeadParameters), mu = Eigen::VectorXd::Zero(P + kHeadParameters);
       for (Index p = 0; p < P; ++p) {
         const Real range = upper[p] - lower[p];
         lambda[p] = options_.ridge * mean_u / (range * range);
@@ -592,6 +623,7 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
   out.head.tx = x_[P];
   out.head.ty = x_[P + 1];
   out.head.roll_deg = x_[P + 2] * 180.0 / kPi;
+  out.head.scale = std::exp(x_[P + 3]);
   out.rms_residual = rms;
   return out;
 }

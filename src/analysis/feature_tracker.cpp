@@ -95,6 +95,37 @@ Status FeatureTracker::init(const std::vector<FeatureContour>& contours, int wid
   return Status::success();
 }
 
+Status FeatureTracker::set_priors(const std::vector<FeatureContour>& priors, Real stiffness) {
+  if (!(stiffness >= 0 && std::isfinite(stiffness))) return Status::error("prior stiffness must be finite and >= 0");
+  if (names_.empty()) return Status::error("tracker: init() was not called");
+  for (const FeatureContour& p : priors)
+    if (p.points.cols() < 2 || !p.points.allFinite())
+      return Status::error("prior '" + p.name + "' needs at least 2 finite points");
+  set_.anchor_stiffness.setZero(set_.n_nodes());
+  for (const FeatureContour& p : priors) {
+    const auto it = std::find(names_.begin(), names_.end(), p.name);
+    if (it == names_.end()) return Status::error("prior '" + p.name + "' names no tracked contour");
+    const SnakeContour& c = set_.contours[static_cast<std::size_t>(it - names_.begin())];
+    if (p.closed != c.closed) return Status::error("prior '" + p.name + "' is " + (p.closed ? "closed" : "open") + ", its contour is not");
+    set_.anchor.middleCols(c.begin, c.size) = resample_polyline_count(p.points, c.size, c.closed);
+    set_.anchor_stiffness.segment(c.begin, c.size).setConstant(stiffness);
+  }
+  return Status::success();
+}
+
+std::pair<Real, Real> FeatureTracker::prior_distance() const {
+  Real ss = 0, worst = 0;
+  Index n = 0;
+  for (Index i = 0; i < set_.n_nodes(); ++i) {
+    if (set_.anchor_stiffness[i] == 0) continue;
+    const Real d = (set_.x.col(i) - set_.anchor.col(i)).norm();
+    ss += d * d;
+    worst = std::max(worst, d);
+    ++n;
+  }
+  return {n > 0 ? std::sqrt(ss / static_cast<Real>(n)) : 0.0, worst};
+}
+
 TrackSummary FeatureTracker::track(const cv::Mat& frame) {
   TrackSummary out;
   if (names_.empty()) {
@@ -212,6 +243,24 @@ std::vector<FeatureContour> FeatureTracker::contours() const {
     out.push_back(std::move(c));
   }
   return out;
+}
+
+FrameConfidence landmark_confidence(Real score, bool missed, Real prior_rms_px, Real interocular_px, bool converged) {
+  FrameConfidence c;
+  c.detector = missed ? 0.0 : std::clamp(score / 0.5, 0.0, 1.0);
+  const Real scale = 0.03 * std::max(interocular_px, 1.0);
+  c.agreement = std::exp(-(prior_rms_px / scale) * (prior_rms_px / scale));
+  c.convergence = converged ? 1.0 : 0.7;
+  c.value = c.detector * c.agreement * c.convergence;
+  return c;
+}
+
+FrameConfidence makeup_confidence(Real fit_rms_px, bool converged) {
+  FrameConfidence c;
+  c.fit = std::exp(-fit_rms_px * fit_rms_px);
+  c.convergence = converged ? 1.0 : 0.7;
+  c.value = c.fit * c.convergence;
+  return c;
 }
 
 }  // namespace physface

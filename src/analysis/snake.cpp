@@ -142,6 +142,7 @@ struct SnakeSolverCache {
   std::vector<SnakeContour> contours;
   Eigen::VectorXd b;
   Eigen::VectorXd a;  // KWT only (tension is in the matrix there)
+  Eigen::VectorXd anchor_stiffness;
 
   std::vector<char> fixed;            // per node
   std::vector<Triplet> fixed_coupling;  // T&W: (free row j, fixed node k, M_jk) moved to the rhs
@@ -184,6 +185,7 @@ struct SnakeSolverCache {
   bool matches(const SnakeSet& set, const SnakeOptions& o) const {
     if (model != o.model || gamma_over_dt != o.gamma_over_dt || !same_layout(contours, set.contours)) return false;
     if (b.size() != set.b.size() || b != set.b) return false;
+    if (anchor_stiffness.size() != set.anchor_stiffness.size() || anchor_stiffness != set.anchor_stiffness) return false;
     if (model == SnakeModel::kass_witkin_terzopoulos && (a.size() != set.a.size() || a != set.a)) return false;
     return true;
   }
@@ -200,6 +202,7 @@ bool factor(const SnakeSet& set, const SnakeOptions& o, SnakeSolverCache* cache,
   cache->contours = set.contours;
   cache->b = set.b;
   cache->a = kwt ? set.a : Eigen::VectorXd();
+  cache->anchor_stiffness = set.anchor_stiffness;
   cache->fixed = fixed_nodes(set);
   cache->fixed_coupling.clear();
 
@@ -207,7 +210,7 @@ bool factor(const SnakeSet& set, const SnakeOptions& o, SnakeSolverCache* cache,
   t.reserve(static_cast<std::size_t>(n) * 13);
   add_stiffness(set, kwt, &t);
   if (kwt) kwt_end_rows(set, &t);
-  for (Index i = 0; i < n; ++i) t.emplace_back(i, i, o.gamma_over_dt);
+  for (Index i = 0; i < n; ++i) t.emplace_back(i, i, o.gamma_over_dt + set.anchor_stiffness[i]);
 
   if (!kwt) {
     // symmetric elimination of fixed nodes
@@ -266,6 +269,10 @@ Index SnakeSet::add_contour(const Matrix2X& points, bool closed, Real tension, R
   rest_length.conservativeResize(n);
   user_force.conservativeResize(2, n);
   user_force.rightCols(m).setZero();
+  anchor_stiffness.conservativeResize(n);
+  anchor_stiffness.tail(m).setZero();
+  anchor.conservativeResize(2, n);
+  anchor.rightCols(m) = points;
   b.tail(m).setConstant(rigidity);
   a.tail(m).setConstant(tension);
   if (!closed && m > 0) a[n - 1] = 0.0;  // no spring after the last node of an open contour
@@ -308,10 +315,12 @@ Matrix2X SnakeSet::contour_nodes(Index k) const {
 
 bool SnakeSet::is_valid(std::string* why) const {
   const Index n = n_nodes();
-  if (a.size() != n || b.size() != n || rest_length.size() != n || user_force.cols() != n) {
+  if (a.size() != n || b.size() != n || rest_length.size() != n || user_force.cols() != n ||
+      anchor_stiffness.size() != n || anchor.cols() != n) {
     std::ostringstream s;
     s << "SnakeSet: array sizes disagree (x " << n << ", a " << a.size() << ", b " << b.size()
-      << ", rest_length " << rest_length.size() << ", user_force " << user_force.cols() << ")";
+      << ", rest_length " << rest_length.size() << ", user_force " << user_force.cols() << ", anchor_stiffness "
+      << anchor_stiffness.size() << ", anchor " << anchor.cols() << ")";
     return fail(why, s.str());
   }
   Index next = 0;
@@ -336,6 +345,11 @@ bool SnakeSet::is_valid(std::string* why) const {
   if (!x.allFinite() || !user_force.allFinite()) return fail(why, "SnakeSet: node positions and user forces must be finite");
   if (!a.allFinite() || !b.allFinite() || !rest_length.allFinite() || (n > 0 && (a.minCoeff() < 0 || b.minCoeff() < 0 || rest_length.minCoeff() < 0)))
     return fail(why, "SnakeSet: a, b and rest_length must be finite and >= 0");
+  if (!anchor_stiffness.allFinite() || (n > 0 && anchor_stiffness.minCoeff() < 0))
+    return fail(why, "SnakeSet: anchor stiffnesses must be finite and >= 0");
+  for (Index i = 0; i < n; ++i)
+    if (anchor_stiffness[i] != 0 && !anchor.col(i).allFinite())
+      return fail(why, "SnakeSet: the anchor of node " + std::to_string(i) + " is not finite");
   return true;
 }
 
@@ -456,6 +470,8 @@ SnakeSummary evolve_snake(const Potential& potential, const SnakeOptions& o, Sna
     // signs that make springs restoring and forces downhill; docs/snakes.md)
     potential.gradients(x, grad);
     rhs = -o.p * grad + set->user_force;
+    for (Index i = 0; i < n; ++i)
+      if (set->anchor_stiffness[i] != 0) rhs.col(i) += set->anchor_stiffness[i] * set->anchor.col(i);
     if (!kwt) {
       snake_tension_forces(*set, &alpha);
       rhs += alpha;
@@ -505,6 +521,39 @@ SnakeSummary evolve_snake(const Potential& potential, const SnakeOptions& o, Sna
     }
   }
   return summary;
+}
+
+namespace {
+
+// `steps` equal arc-length steps along the polyline (open: steps + 1 points, closed: steps)
+Matrix2X resample_steps(const Matrix2X& points, Index steps, bool closed) {
+  const Index m = static_cast<Index>(points.cols());
+  const Index n_seg = closed ? m : m - 1;
+  std::vector<Real> cum(static_cast<std::size_t>(n_seg) + 1, 0.0);
+  for (Index s = 0; s < n_seg; ++s) cum[s + 1] = cum[s] + (points.col((s + 1) % m) - points.col(s)).norm();
+  const Real length = cum.back();
+  const Index n_out = closed ? steps : steps + 1;
+  Matrix2X out(2, n_out);
+  if (length == 0) {
+    for (Index k = 0; k < n_out; ++k) out.col(k) = points.col(0);
+    return out;
+  }
+  Index seg = 0;
+  for (Index k = 0; k < n_out; ++k) {
+    const Real s = length * static_cast<Real>(k) / static_cast<Real>(steps);
+    while (seg + 1 < n_seg && cum[seg + 1] < s) ++seg;
+    const Real seg_len = cum[seg + 1] - cum[seg];
+    const Real t = seg_len > 0 ? std::clamp((s - cum[seg]) / seg_len, Real(0), Real(1)) : 0.0;
+    out.col(k) = (1 - t) * points.col(seg) + t * points.col((seg + 1) % m);
+  }
+  return out;
+}
+
+}  // namespace
+
+Matrix2X resample_polyline_count(const Matrix2X& points, Index count, bool closed) {
+  if (points.cols() < 2 || count < (closed ? 3 : 2)) return points;
+  return resample_steps(points, closed ? count : count - 1, closed);
 }
 
 Matrix2X resample_polyline(const Matrix2X& points, Real spacing, bool closed) {

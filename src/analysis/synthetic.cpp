@@ -180,6 +180,7 @@ Matrix3X outline_positions(const RegionOutline& outline, const Matrix3X& x) {
   for (std::size_t k = 0; k < outline.points.size(); ++k) {
     const OutlinePoint& q = outline.points[k];
     p.col(static_cast<Index>(k)) = (1 - q.t) * x.col(q.inside) + q.t * x.col(q.outside);
+    if (q.third >= 0) p.col(static_cast<Index>(k)) += q.s * (x.col(q.third) - x.col(q.inside));
   }
   return p;
 }
@@ -265,7 +266,7 @@ void apply_head_pose(const HeadPose& pose, const Eigen::Vector2d& centre, Matrix
   R << std::cos(a), std::sin(a), -std::sin(a), std::cos(a);
   for (Index i = 0; i < points->cols(); ++i) {
     const Eigen::Vector2d p = points->col(i);
-    points->col(i) = R * (p - centre) + centre + Eigen::Vector2d(pose.tx, pose.ty);
+    points->col(i) = pose.scale * (R * (p - centre)) + centre + Eigen::Vector2d(pose.tx, pose.ty);
   }
 }
 

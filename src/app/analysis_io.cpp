@@ -201,7 +201,8 @@ Status read_camera_json(const std::string& path, CameraFile* out) {
   return Status::success();
 }
 
-Status write_response_cache(const std::string& path, const FeatureResponse& r, const CameraFile& key) {
+Status write_response_cache(const std::string& path, const FeatureResponse& r, const CameraFile& key,
+                            const std::string& features) {
   json params = json::array();
   for (const EstimatorParameter& p : r.params) params.push_back({{"name", p.name}, {"lower", p.lower}, {"upper", p.upper}, {"jaw", p.is_jaw}});
   json contours = json::array();
@@ -212,6 +213,7 @@ Status write_response_cache(const std::string& path, const FeatureResponse& r, c
     contours.push_back({{"name", c.name}, {"closed", c.closed}, {"rest", matrix_json(c.rest)}, {"linear", lin}, {"quadratic", quad}});
   }
   json j{{"key", json::parse(camera_json(key))},
+         {"features", features},
          {"params", params},
          {"width", r.width},
          {"height", r.height},
@@ -220,12 +222,13 @@ Status write_response_cache(const std::string& path, const FeatureResponse& r, c
   return write_text_file(path, j.dump() + "\n");
 }
 
-Status read_response_cache(const std::string& path, const CameraFile& key, const std::vector<EstimatorParameter>& params,
-                           FeatureResponse* out) {
+Status read_response_cache(const std::string& path, const CameraFile& key, const std::string& features,
+                           const std::vector<EstimatorParameter>& params, FeatureResponse* out) {
   json j;
   if (Status s = parse_json_file(path, &j); !s) return s;
   try {
     if (j.at("key") != json::parse(camera_json(key))) return Status::error(path + ": made for another scene or camera");
+    if (!j.contains("features") || j.at("features") != features) return Status::error(path + ": made for other feature outlines");
     FeatureResponse r;
     for (const json& p : j.at("params"))
       r.params.push_back({p.at("name").get<std::string>(), p.at("lower").get<double>(), p.at("upper").get<double>(),

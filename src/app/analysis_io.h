@@ -35,12 +35,14 @@ struct CameraFile {
 std::string camera_json(const CameraFile& c);
 Status read_camera_json(const std::string& path, CameraFile* out);
 
-/// The model's feature response with the view it was computed for (cache file).
-Status write_response_cache(const std::string& path, const FeatureResponse& r, const CameraFile& key);
+/// The model's feature response with the view and the feature outlines (`features`, a key string)
+/// it was computed for (cache file).
+Status write_response_cache(const std::string& path, const FeatureResponse& r, const CameraFile& key,
+                            const std::string& features);
 /// Fails (with a reason) when the file does not exist, is malformed or was made for another view,
-/// scene or parameter set.
-Status read_response_cache(const std::string& path, const CameraFile& key, const std::vector<EstimatorParameter>& params,
-                           FeatureResponse* out);
+/// scene, feature set or parameter set.
+Status read_response_cache(const std::string& path, const CameraFile& key, const std::string& features,
+                           const std::vector<EstimatorParameter>& params, FeatureResponse* out);
 
 /// The frames of INPUT: a video file, a folder of images (png, jpg, bmp, tif, pgm; sorted by
 /// name), or a synth-video directory (its frames/ folder). 8-bit grey. Fails on an unreadable or

@@ -429,12 +429,14 @@ Runner add_analyze(CLI::App& app) {
     int max_frames = 0, refine = 2, panel_every = 1;
     double coarse = 0, tolerance = kAnalyzeSnakeTolerance, sparsity = 0.04;
     std::string drive = "model";
+    std::string detector = "landmarks";
+    double prior_stiffness = 0.1, min_confidence = 0.5;
   };
   auto a = std::make_shared<Args>();
   a->scene.add(sub);
   sub->add_option("INPUT", a->input, "video file, image folder, or a synth-video directory")->required();
   auto* c1 = sub->add_option("--contours", a->contours, "initial contours (JSON, as initial_contours.json)");
-  auto* c2 = sub->add_flag("--auto-init", a->auto_init, "initial contours: the model's projected features (synth-video input) or, for other footage, placed by the Haar face detector");
+  auto* c2 = sub->add_flag("--auto-init", a->auto_init, "initial contours: the model's projected features (synth-video input) or, for other footage, from the face detector (--detector)");
   auto* c3 = sub->add_flag("--draw", a->draw, "draw the initial contours with the mouse on the first frame");
   c1->excludes(c2)->excludes(c3);
   c2->excludes(c3);
@@ -453,6 +455,15 @@ Runner add_analyze(CLI::App& app) {
   sub->add_option("--drive", a->drive, "which estimate drives the rendered model: model | rules")->capture_default_str();
   sub->add_flag("--no-panels", a->no_panels, "skip the Fig. 7-style panels and the rendered model");
   sub->add_option("--panel-every", a->panel_every, "write a panel every N frames")->capture_default_str();
+  sub->add_option("--detector", a->detector,
+                  "footage with --auto-init: landmarks (dlib's 68 points on every frame, contours held to them) | haar "
+                  "(OpenCV's face box on frame 0, the paper's make-up contours)")
+      ->capture_default_str();
+  sub->add_option("--landmark-stiffness", a->prior_stiffness,
+                  "landmarks: spring from each snake node to the detector's outline, per px (0 = free snakes)")
+      ->capture_default_str();
+  sub->add_option("--min-confidence", a->min_confidence, "frames whose tracking confidence is below this are flagged (0..1)")
+      ->capture_default_str();
   return [a] {
     const auto t_start = std::chrono::steady_clock::now();
     // the estimators' products are small (about 1,000 x 30): Eigen's OpenMP GEMM only adds
@@ -465,6 +476,10 @@ Runner add_analyze(CLI::App& app) {
     if (a->panel_every < 1) throw UsageError{"--panel-every must be >= 1"};
     if (a->drive != "model" && a->drive != "rules") throw UsageError{"--drive '" + a->drive + "': expected model or rules"};
     if (!(a->sparsity >= 0 && a->sparsity < 1)) throw UsageError{"--sparsity must lie in [0, 1)"};
+    if (a->detector != "landmarks" && a->detector != "haar")
+      throw UsageError{"--detector '" + a->detector + "': expected landmarks or haar"};
+    if (!(a->prior_stiffness >= 0 && a->prior_stiffness <= 100)) throw UsageError{"--landmark-stiffness must lie in 0..100"};
+    if (!(a->min_confidence >= 0 && a->min_confidence <= 1)) throw UsageError{"--min-confidence must lie in 0..1"};
     // frames first: an unreadable or empty input, or a change of size, fails before any output
     std::vector<cv::Mat> frames;
     double fps = 25;
@@ -507,13 +522,33 @@ Runner add_analyze(CLI::App& app) {
     }
     if (known_camera && cam.scene != w.scene.name)
       throw UsageError{camera_path + ": made for scene '" + cam.scene + "', the analysis uses '" + w.scene.name + "'"};
+    // footage with landmarks: dlib's detector finds the face, the model is framed on it, and the
+    // tracked features are the landmark contours, on the frame and on the model alike
+    const bool landmark_mode = a->auto_init && !known_camera && a->detector == "landmarks";
+    LandmarkDetector landmarker;
+    LandmarkInit li;
+    if (landmark_mode) {
+      if (Status s = landmarker.load(find_landmark_model()); !s)
+        throw UsageError{"--auto-init: " + s.message + "; or give --detector haar"};
+      if (Status s = init_from_landmarks(w, landmarker, frames[0], &li); !s) throw UsageError{s.message};
+      cam.view = li.view;
+      cam.head_centre = head_centre(w, cam.view);
+      mk.outlines = li.outlines;
+      initial = contours_from_landmarks(li.frame.points);
+      if (Status s = validate_contours(initial, width, height); !s)
+        throw UsageError{"--auto-init: the face's landmarks leave the frame (" + s.message + "); give --contours FILE"};
+      std::cout << "face found at (" << li.frame.box[0] << ", " << li.frame.box[1] << ") " << li.frame.box[2] << "x"
+                << li.frame.box[3] << " px in frame 0 (detector score " << std::fixed << std::setprecision(2)
+                << li.frame.score << "); model framed on it in " << li.renders << " renderings, landmarks within "
+                << li.residual_px << " px RMS" << std::defaultfloat << "\n";
+    }
     const ResponseSampling sampling = response_sampling(w, mk, cam.view);
     if (a->auto_init && known_camera) {
       // a synthetic sequence: the model's own outlines, projected by the sequence's camera
       const SimState rest = make_rest_state(w.model);
       initial = project_outlines(w, mk, cam.view, rest);
       if (Status s = validate_contours(initial, width, height); !s) throw UsageError{"--auto-init: " + s.message};
-    } else if (a->auto_init) {
+    } else if (a->auto_init && !landmark_mode) {
       // footage: the Haar face detector places the model's outlines, the snakes refine them
       FaceDetection det;
       if (Status s = detect_initial_contours(w, mk, cam.view, frames[0], &initial, &det); !s) throw UsageError{s.message};
@@ -528,7 +563,7 @@ Runner add_analyze(CLI::App& app) {
     const std::vector<EstimatorParameter> params = estimator_parameters(w);
     bool cached = false;
     if (!a->response.empty() && fs::exists(a->response)) {
-      Status s = read_response_cache(a->response, cam, params, &response);
+      Status s = read_response_cache(a->response, cam, outlines_key(mk.outlines), params, &response);
       if (s) cached = true;
       else std::cerr << "physface: " << s.message << "; computing it again\n";
     }
@@ -538,7 +573,8 @@ Runner add_analyze(CLI::App& app) {
         throw UsageError{s.message};
       p.finish();
       if (!a->response.empty())
-        if (Status s = write_response_cache(a->response, response, cam); !s) throw UsageError{s.message};
+        if (Status s = write_response_cache(a->response, response, cam, outlines_key(mk.outlines)); !s)
+          throw UsageError{s.message};
     }
     const double response_seconds = since(t_resp);
     // tracker and estimators
@@ -550,6 +586,9 @@ Runner add_analyze(CLI::App& app) {
     EstimatorOptions eo;
     eo.sparsity = a->sparsity;
     eo.register_first_frame = !known_camera;
+    eo.estimate_head_scale = landmark_mode;
+    // the paper's rules read the make-up contours (hairline, nasolabial furrows, chin boss)
+    const bool rules_on = !landmark_mode;
     eo.rule_ties = default_rule_ties(w);
     eo.model_ties = facs_model_ties(w);
     eo.model_held = muscles_outside_expressions(w);
@@ -567,7 +606,8 @@ Runner add_analyze(CLI::App& app) {
     for (CsvTable* t : {&csv_model, &csv_rules}) {
       t->header = {"frame"};
       for (const std::string& h : header) t->header.push_back(h);
-      for (const char* h : {"head_tx_px", "head_ty_px", "head_roll_deg", "rms_residual_px"}) t->header.push_back(h);
+      for (const char* h : {"head_tx_px", "head_ty_px", "head_roll_deg", "head_scale", "rms_residual_px", "confidence", "flagged"})
+        t->header.push_back(h);
     }
     json contours_frames = json::array();
     struct Timing {
@@ -575,12 +615,28 @@ Runner add_analyze(CLI::App& app) {
     };
     std::vector<Timing> timing;
     std::vector<int> iterations;
-    int unconverged = 0;
+    int unconverged = 0, flagged = 0, detector_missed = 0;
+    Real worst_prior_px = 0;
+    FaceLandmarks face = li.frame;
     SimState drive_state = make_rest_state(w.model);
     const int scale = std::max(1, 384 / std::max(width, height));
     Progress progress("analyze");
     for (std::size_t k = 0; k < frames.size(); ++k) {
       Timing tm;
+      // landmarks: this frame's detection (the face followed from the last), else the predictor in
+      // the last box; the snakes are held to its contours
+      bool missed = false;
+      if (landmark_mode && k > 0) {
+        const Eigen::Vector4d last = face.box;
+        if (!landmarker.detect(frames[k], &face, &last)) {
+          face = landmarker.fit(frames[k], last);
+          missed = true;
+          ++detector_missed;
+        }
+      }
+      if (landmark_mode)
+        if (Status s = tracker.set_priors(contours_from_landmarks(face.points), a->prior_stiffness); !s)
+          throw UsageError{"frame " + std::to_string(k) + ": " + s.message};
       const TrackSummary ts = tracker.track(frames[k]);
       if (!ts.status) throw UsageError{"frame " + std::to_string(k) + ": " + ts.status.message};
       tm.potential = ts.potential_seconds;
@@ -591,7 +647,8 @@ Runner add_analyze(CLI::App& app) {
       ContractionEstimate em, er;
       if (k == 0) {
         if (Status s = model_est.calibrate(cs); !s) throw UsageError{"frame 0: " + s.message};
-        if (Status s = rule_est.calibrate(cs); !s) throw UsageError{"frame 0: " + s.message};
+        if (rules_on)
+          if (Status s = rule_est.calibrate(cs); !s) throw UsageError{"frame 0: " + s.message};
         em.values.assign(params.size(), 0.0);
         er.values.assign(params.size(), 0.0);
       } else {
@@ -599,24 +656,36 @@ Runner add_analyze(CLI::App& app) {
         em = model_est.estimate(cs);
         tm.model = since(t0);
         t0 = std::chrono::steady_clock::now();
-        er = rule_est.estimate(cs);
+        if (rules_on) er = rule_est.estimate(cs);
+        else er.values.assign(params.size(), 0.0);
         tm.rules = since(t0);
         if (!em.status) throw UsageError{"frame " + std::to_string(k) + ": " + em.status.message};
         if (!er.status) throw UsageError{"frame " + std::to_string(k) + ": " + er.status.message};
         t0 = std::chrono::steady_clock::now();
         if (a->refine > 0) {
           em = refine_model.refine([&](const LocalModel& lm) { return model_est.estimate(cs, &lm); }, em);
-          er = refine_rules.refine([&](const LocalModel& lm) { return rule_est.estimate(cs, &lm); }, er);
+          if (rules_on) er = refine_rules.refine([&](const LocalModel& lm) { return rule_est.estimate(cs, &lm); }, er);
         }
         tm.refine = since(t0);
       }
+      // tracking confidence (docs/analysis.md): convergence, and with landmarks the detector's
+      // score and how closely the snakes keep to the landmark outlines
+      const FrameConfidence conf = landmark_mode ? landmark_confidence(face.score, missed, tracker.prior_distance().first,
+                                                                       interocular_distance(face.points), ts.converged)
+                                                 : makeup_confidence(em.rms_residual, ts.converged);
+      if (landmark_mode) worst_prior_px = std::max(worst_prior_px, tracker.prior_distance().second);
+      const bool flag = conf.value < a->min_confidence;
+      if (flag) ++flagged;
       for (auto [t, e] : {std::pair{&csv_model, &em}, std::pair{&csv_rules, &er}}) {
         std::vector<double> row = {static_cast<double>(k)};
         for (Real v : e->values) row.push_back(v);
         row.push_back(e->head.tx);
         row.push_back(e->head.ty);
         row.push_back(e->head.roll_deg);
+        row.push_back(e->head.scale);
         row.push_back(e->rms_residual);
+        row.push_back(conf.value);
+        row.push_back(flag ? 1 : 0);
         t->rows.push_back(row);
       }
       contours_frames.push_back({{"frame", k}, {"contours", json::parse(contours_json(cs, -1))["contours"]}});
@@ -630,7 +699,10 @@ Runner add_analyze(CLI::App& app) {
         Image model_img;
         if (Status s = renderer->draw(drive_state, ctl, false, scale, &model_img); !s) throw UsageError{s.message};
         cv::Mat fa = grey_to_bgr(frames[k], scale), fb = grey_to_bgr(potential_grey(tracker.potential()), scale);
-        draw_contours(&fa, cs, scale, cv::Scalar(0, 0, 255));
+        draw_contours(&fa, cs, scale, flag ? cv::Scalar(0, 200, 255) : cv::Scalar(0, 0, 255));
+        if (flag)
+          cv::putText(fa, "low confidence " + std::to_string(conf.value).substr(0, 4), cv::Point(6 * scale, 16 * scale),
+                      cv::FONT_HERSHEY_SIMPLEX, 0.45 * scale, cv::Scalar(0, 200, 255), std::max(1, scale / 2));
         draw_contours(&fb, cs, scale, cv::Scalar(0, 0, 255));
         std::ostringstream cap;
         cap << "(c) model, " << a->drive << " estimate";
@@ -653,11 +725,17 @@ Runner add_analyze(CLI::App& app) {
       progress.update(static_cast<int>(k) + 1, static_cast<int>(frames.size()), note.str());
     }
     progress.finish();
+    if (2 * flagged > static_cast<int>(frames.size())) {
+      std::cerr << "physface: analyze: tracking lost in " << flagged << " of " << frames.size()
+                << " frames (confidence below " << a->min_confidence << "); nothing written\n";
+      return 3;
+    }
     if (video)
       if (Status s = video->close(); !s) throw UsageError{s.message};
     // tables
     if (Status s = write_text_file(out.path("contractions_model.csv"), csv_text(csv_model)); !s) throw UsageError{s.message};
-    if (Status s = write_text_file(out.path("contractions_rules.csv"), csv_text(csv_rules)); !s) throw UsageError{s.message};
+    if (rules_on)
+      if (Status s = write_text_file(out.path("contractions_rules.csv"), csv_text(csv_rules)); !s) throw UsageError{s.message};
     if (Status s = write_text_file(out.path("contours.json"), json{{"frames", contours_frames}}.dump() + "\n"); !s)
       throw UsageError{s.message};
     if (Status s = write_text_file(out.path("initial_contours.json"), contours_json(initial)); !s) throw UsageError{s.message};
@@ -750,6 +828,9 @@ Runner add_analyze(CLI::App& app) {
                  {"frames", frames.size()},
                  {"size", {width, height}},
                  {"camera", known_camera ? "known (" + camera_path + ")" : "frontal guess, registered to frame 0"},
+                 {"features", landmark_mode ? "landmarks (dlib 68-point predictor)" : "make-up contours"},
+                 {"flagged_frames", flagged},
+                 {"min_confidence", a->min_confidence},
                  {"contours", json::array()},
                  {"snake_iterations_mean", std::accumulate(iterations.begin(), iterations.end(), 0.0) / n},
                  {"snake_iterations_max", *std::max_element(iterations.begin(), iterations.end())},
@@ -772,6 +853,13 @@ Runner add_analyze(CLI::App& app) {
                  {"rules_estimate", rule_est.estimated()},
                  {"unidentifiable", model_est.unidentifiable()},
                  {"not_estimated", eo.model_held}};
+    if (landmark_mode) {
+      summary["landmarks"] = {{"detector_missed_frames", detector_missed},
+                              {"prior_stiffness", a->prior_stiffness},
+                              {"largest_prior_distance_px", worst_prior_px},
+                              {"frame0_score", li.frame.score},
+                              {"model_framing_residual_px", li.residual_px}};
+    }
     for (const FeatureContour& c : tracker.contours())
       summary["contours"].push_back({{"name", c.name}, {"closed", c.closed}, {"nodes", c.points.cols()}});
     if (!accuracy.empty()) {
@@ -793,7 +881,12 @@ Runner add_analyze(CLI::App& app) {
               << " snake nodes in " << initial.size() << " contours) into " << out.final_dir() << "\n"
               << std::fixed << std::setprecision(1) << "  tracking " << track_fps << " frames/s, with both estimators "
               << table_fps << " frames/s, with " << a->refine << " refinement rounds " << full_fps << " frames/s; "
-              << unconverged << " frames with unconverged snakes\n";
+              << unconverged << " frames with unconverged snakes; " << flagged << " flagged below confidence "
+              << a->min_confidence << "\n";
+    if (landmark_mode)
+      std::cout << "  landmarks: detector missed " << detector_missed << " frames; snakes within " << std::setprecision(2)
+                << worst_prior_px << " px of the landmark outlines; rules estimator not applicable (it reads the "
+                << "paper's make-up contours)\n";
     if (const std::vector<std::string> blind = model_est.unidentifiable(); !blind.empty()) {
       std::cout << "  not identifiable from the tracked contours (held at 0 by the model estimator):";
       for (std::size_t k = 0; k < blind.size(); ++k) std::cout << (k ? ", " : " ") << blind[k];

@@ -2,6 +2,8 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <limits>
+#include <sstream>
 
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
@@ -136,6 +138,121 @@ Status detect_initial_contours(const World& world, const Makeup& makeup, const A
   *out = std::move(placed);
   if (detection) *detection = d;
   return Status::success();
+}
+
+namespace {
+
+// the model's relaxed face, bare skin (no make-up), as the view sees it, in 8-bit grey
+Status render_bare(const World& w, const AnalysisView& v, cv::Mat* grey) {
+  AnalysisRenderer renderer(w, nullptr, v, 2);
+  Controls relaxed;
+  relaxed.contraction.assign(static_cast<std::size_t>(w.rig.n_muscles()), 0.0);
+  Image img;
+  if (Status s = renderer.draw(make_rest_state(w.model), relaxed, false, 1, &img); !s) return s;
+  cv::Mat rgb(img.height, img.width, CV_8UC3, img.rgb.data());
+  cv::cvtColor(rgb, *grey, cv::COLOR_RGB2GRAY);
+  return Status::success();
+}
+
+// 2-D barycentric coordinates of p in triangle (a, b, c): (1 - u - v) a + u b + v c
+bool barycentric(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c, const Eigen::Vector2d& p,
+                 Real* u, Real* v) {
+  const Eigen::Vector2d e1 = b - a, e2 = c - a, q = p - a;
+  const Real det = e1.x() * e2.y() - e1.y() * e2.x();
+  if (std::abs(det) < 1e-12) return false;
+  *u = (q.x() * e2.y() - q.y() * e2.x()) / det;
+  *v = (e1.x() * q.y() - e1.y() * q.x()) / det;
+  return true;
+}
+
+// the surface point under image point p: the front-most triangle containing it, else the nearest
+// triangle's closest point (a landmark on the silhouette, such as the jaw's)
+OutlinePoint unproject(const Matrix3Xi& tris, const Matrix3X& x, const Matrix2X& px, const Vec3& eye, const Eigen::Vector2d& p) {
+  OutlinePoint best;
+  Real best_depth = std::numeric_limits<Real>::infinity(), best_gap = std::numeric_limits<Real>::infinity();
+  for (Index t = 0; t < tris.cols(); ++t) {
+    const int i = tris(0, t), j = tris(1, t), k = tris(2, t);
+    Real u, v;
+    if (!barycentric(px.col(i), px.col(j), px.col(k), p, &u, &v)) continue;
+    // clamp to the triangle: the gap is how far p lies outside it (px)
+    Real cu = std::clamp(u, 0.0, 1.0), cv = std::clamp(v, 0.0, 1.0);
+    if (cu + cv > 1) {
+      const Real e = (cu + cv - 1) / 2;
+      cu = std::max(0.0, cu - e);
+      cv = std::max(0.0, cv - e);
+    }
+    const Eigen::Vector2d q = (1 - cu - cv) * px.col(i) + cu * px.col(j) + cv * px.col(k);
+    const Real gap = (q - p).norm();
+    const Vec3 X = (1 - cu - cv) * x.col(i) + cu * x.col(j) + cv * x.col(k);
+    const Real depth = (X - eye).norm();
+    const bool better = gap < best_gap - 1e-6 || (gap < best_gap + 1e-6 && depth < best_depth);
+    if (!better) continue;
+    best_gap = gap;
+    best_depth = depth;
+    best.inside = i;
+    best.outside = j;
+    best.third = k;
+    best.t = cu;
+    best.s = cv;
+  }
+  return best;
+}
+
+}  // namespace
+
+Status init_from_landmarks(const World& w, const LandmarkDetector& detector, const cv::Mat& frame0, LandmarkInit* out) {
+  LandmarkInit li;
+  if (!detector.detect(frame0, &li.frame))
+    return Status::error("--auto-init: dlib's face detector found no face in frame 0; give --contours FILE or --draw");
+  li.view = default_analysis_view(w, frame0.cols, frame0.rows);
+  const Eigen::Vector2d frame_centre = li.frame.points.rowwise().mean();
+  // frame the model: the camera's distance sets the face's size, its target the face's place
+  for (int round = 0; round < 4; ++round) {
+    cv::Mat grey;
+    if (Status s = render_bare(w, li.view, &grey); !s) return s;
+    ++li.renders;
+    if (!detector.detect(grey, &li.model))
+      return Status::error("--auto-init: dlib's face detector does not find the model's own face in its rendering (" +
+                           std::to_string(grey.cols) + "x" + std::to_string(grey.rows) + "); give --contours FILE or --draw");
+    const Similarity2 fit = fit_similarity(li.model.points, li.frame.points);
+    const Eigen::Vector2d d = frame_centre - li.model.points.rowwise().mean();
+    if (std::abs(fit.scale - 1) < 0.01 && d.norm() < 0.5) break;
+    if (round == 3) break;
+    Camera& c = li.view.camera;
+    // frontal camera: image x is world x, image y is world -y; a pixel spans this much at the target
+    const Real pixel = 2 * c.distance * std::tan(c.fov_deg * 3.14159265358979323846 / 360.0) / li.view.height;
+    c.target.x() -= d.x() * pixel;
+    c.target.y() += d.y() * pixel;
+    c.distance /= std::clamp(fit.scale, 0.2, 5.0);
+  }
+  const Similarity2 fit = fit_similarity(li.model.points, li.frame.points);
+  li.residual_px = std::sqrt((fit.apply_to(li.model.points) - li.frame.points).colwise().squaredNorm().mean());
+  // the model's landmarks on its surface
+  const Matrix3X x = surface_positions(w.model, make_rest_state(w.model));
+  const Matrix2X px = project_points(li.view, x);
+  const Vec3 eye = li.view.camera.eye();
+  for (Index i = 0; i < li.model.points.cols(); ++i)
+    li.surface.push_back(unproject(w.model.surface.triangles, x, px, eye, li.model.points.col(i)));
+  for (const LandmarkContour& d : landmark_contours()) {
+    RegionOutline o;
+    o.name = d.name;
+    o.closed = d.closed;
+    for (int id : d.ids) o.points.push_back(li.surface[static_cast<std::size_t>(id)]);
+    li.outlines.push_back(std::move(o));
+  }
+  *out = std::move(li);
+  return Status::success();
+}
+
+std::string outlines_key(const std::vector<RegionOutline>& outlines) {
+  std::ostringstream s;
+  s.precision(17);
+  for (const RegionOutline& o : outlines) {
+    s << o.name << (o.closed ? " closed:" : " open:");
+    for (const OutlinePoint& p : o.points) s << ' ' << p.inside << ',' << p.outside << ',' << p.t << ',' << p.third << ',' << p.s;
+    s << ';';
+  }
+  return s.str();
 }
 
 }  // namespace physface

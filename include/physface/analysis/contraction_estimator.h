@@ -115,6 +115,9 @@ struct EstimatorOptions {
   /// 0.5-1.2 px and every other muscle some contour 2.7-16 px.
   Real min_visible = 0.008;
   bool estimate_head_rotation = true;
+  /// Also a zoom of the head about its centre (the face nearer or farther from the camera): on for
+  /// footage, off when the camera of a synthetic sequence is known exactly.
+  bool estimate_head_scale = false;
   /// Register the model's outlines to the first frame by a similarity transform (real footage,
   /// a different face or camera). Off when the camera of a synthetic sequence is known exactly.
   bool register_first_frame = false;
@@ -150,6 +153,10 @@ struct Similarity2 {
   Matrix2X apply_to(const Matrix2X& points) const;
   Eigen::Matrix2d linear() const;
 };
+
+/// The least-squares similarity taking points `from` to corresponding points `to` (both 2 x n,
+/// n >= 2; Umeyama's closed form). The identity when the points are degenerate.
+Similarity2 fit_similarity(const Matrix2X& from, const Matrix2X& to);
 
 /// Closest point of polyline `poly` (2 x m, closed or open) to p: the point, the unit normal there,
 /// and whether it lies strictly inside a segment span (false at the open ends).

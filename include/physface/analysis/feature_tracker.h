@@ -78,6 +78,14 @@ class FeatureTracker {
   /// Resamples the contours to node_spacing and builds the snake set; validates them against the
   /// frame size and the options.
   Status init(const std::vector<FeatureContour>& contours, int width, int height, const TrackerOptions& options);
+  /// Holds the contours to prior outlines (a landmark detector's, for the next frame) by springs of
+  /// `stiffness` (force per px of distance; the paper's tension is 1) from each node to the point at
+  /// the node's arc-length fraction along its prior, as init() resampled the contour. Priors are
+  /// matched by name, every one must name a tracked contour; contours without a prior stay free.
+  /// Beyond the paper: on skin without make-up the image force alone lets contours creep.
+  Status set_priors(const std::vector<FeatureContour>& priors, Real stiffness);
+  /// RMS and largest distance (px) of the anchored nodes from their anchors now; 0 without priors.
+  std::pair<Real, Real> prior_distance() const;
   /// Tracks one frame (8-bit grey or BGR, the size given to init()).
   TrackSummary track(const cv::Mat& frame);
 
@@ -98,5 +106,18 @@ class FeatureTracker {
   Potential fine_, coarse_;
   int width_ = 0, height_ = 0, frames_ = 0;
 };
+
+/// How far one frame's tracking can be trusted, 0..1 (docs/analysis.md, "Confidence"): the product
+/// of its factors.
+struct FrameConfidence {
+  Real value = 1;
+  Real detector = 1;     // landmarks: the detector's score (HOG margin) / 0.5, at most 1; 0 when it missed
+  Real agreement = 1;    // landmarks: exp(-(d / (0.03 interocular))^2), d the RMS snake-to-landmark distance
+  Real convergence = 1;  // 1, or 0.7 when the snakes did not settle
+  Real fit = 1;          // make-up: exp(-(r / 1 px)^2), r the model fit's RMS residual
+};
+FrameConfidence landmark_confidence(Real detector_score, bool detector_missed, Real prior_rms_px, Real interocular_px,
+                                    bool converged);
+FrameConfidence makeup_confidence(Real fit_rms_px, bool converged);
 
 }  // namespace physface

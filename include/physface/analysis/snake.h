@@ -45,6 +45,12 @@ struct SnakeSet {
                                   // end nodes of open contours, which carry no curvature term)
   Eigen::VectorXd rest_length;    // (n_nodes) rest length l_i of spring i, eq. 8
   Matrix2X user_force;            // (2 x n_nodes) user forces f^u_i, eq. 12 (zero by default)
+  /// (n_nodes) stiffness k_i of a spring from node i to anchor.col(i) (zero by default): the
+  /// force k_i (anchor_i - x_i), beyond the paper, holds a contour to a prior such as a landmark
+  /// detector's outline, so that on skin without make-up it cannot creep or lengthen. Implicit (on
+  /// the matrix's diagonal): stable for any stiffness; a change of k refactors, a new anchor does not.
+  Eigen::VectorXd anchor_stiffness;
+  Matrix2X anchor;                // (2 x n_nodes) anchor positions
   std::vector<SnakeContour> contours;  // tile [0, n_nodes) in order
 
   /// Internal: the factorisation of eq. 13's matrix, reused while gamma/dt, the model, the contour
@@ -68,7 +74,8 @@ struct SnakeSet {
   Matrix2X contour_nodes(Index k) const;
 
   /// False (with the reason in *why) if the arrays disagree in size, the contours do not tile the
-  /// nodes, a closed contour has fewer than 3 nodes, or a value is negative or not finite.
+  /// nodes, a closed contour has fewer than 3 nodes, or a value is negative or not finite (anchors
+  /// only where their stiffness is not zero).
   bool is_valid(std::string* why) const;
 };
 
@@ -130,5 +137,9 @@ void snake_rigidity_forces(const SnakeSet& set, const Matrix2X& x, Matrix2X* bet
 /// (T&W90 §6.5: "roughly 1 pixel apart"). Open: both end points kept. Closed: the segment from the
 /// last point back to the first counts, and the first point is not repeated at the end.
 Matrix2X resample_polyline(const Matrix2X& points, Real spacing, bool closed);
+
+/// Exactly `count` points at equal arc-length steps along the polyline (open: both ends kept;
+/// closed: the first point at the start, none repeated). count >= 2 (open) or >= 3 (closed).
+Matrix2X resample_polyline_count(const Matrix2X& points, Index count, bool closed);
 
 }  // namespace physface

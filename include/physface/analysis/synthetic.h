@@ -39,11 +39,14 @@ struct MakeupRegion {
 std::vector<MakeupRegion> mediapipe_makeup_regions();
 
 /// One point of a region outline: on the mesh edge from `inside` (painted) to `outside`, at
-/// fraction t from `inside`.
+/// fraction t from `inside`. With `third` >= 0 it is a point inside a triangle instead (a landmark
+/// on the surface): (1 - t - s) x_inside + t x_outside + s x_third.
 struct OutlinePoint {
   Index inside = -1;
   Index outside = -1;
   Real t = 0.5;
+  Index third = -1;
+  Real s = 0;
 };
 
 /// The outline of one region, ordered along the curve: a closed loop, or an open chain whose ends
@@ -88,8 +91,9 @@ void painted_positions(const PaintedSurface& surface, const Matrix3X& x, Matrix3
 /// (degrees, counter-clockwise on screen) about `centre` (pixels).
 struct HeadPose {
   Real tx = 0, ty = 0, roll_deg = 0;
+  Real scale = 1;  // zoom about the centre
 };
-/// x' = R(roll) (x - centre) + centre + t for image points (2 x n), in place.
+/// x' = scale R(roll) (x - centre) + centre + t for image points (2 x n), in place.
 void apply_head_pose(const HeadPose& pose, const Eigen::Vector2d& centre, Matrix2X* points);
 
 /// A smooth head path for frame k of n: translation up to `max_translation` px and rotation up to
