@@ -80,11 +80,17 @@ std::vector<FaceLandmarks> LandmarkDetector::detect_all(const cv::Mat& grey) con
     const dlib::cv_image<unsigned char> view(img);
     std::vector<dlib::rect_detection> found;
     impl_->detector(view, found, 0.0);
+    // dlib reports landmarks as whole pixels: run the predictor on a 2x enlargement for half-pixel
+    // steps (the quantisation alone moved a landmark by up to 0.5 px between frames)
+    cv::Mat fine;
+    cv::resize(img, fine, cv::Size(), 2, 2, cv::INTER_LINEAR);
+    const dlib::cv_image<unsigned char> fine_view(fine);
     for (const dlib::rect_detection& d : found) {
-      const dlib::full_object_detection shape = impl_->predictor(view, d.rect);
-      // dlib's coordinates in the 2x image: pixel centre i maps back to (i - 0.5) / 2
-      FaceLandmarks f = shape_of(shape, d.rect, d.detection_confidence, scale);
-      if (level == 1) f.points.array() -= 0.25;
+      const dlib::rectangle r2(2 * d.rect.left(), 2 * d.rect.top(), 2 * d.rect.right() + 1, 2 * d.rect.bottom() + 1);
+      FaceLandmarks f = shape_of(impl_->predictor(fine_view, r2), r2, d.detection_confidence, 2 * scale);
+      // pixel centre i of an image enlarged k times lies at (i + 1/2) / k - 1/2 of the original
+      f.points.array() += 0.5 / (2 * scale) - 0.5;
+      f.box = Eigen::Vector4d(d.rect.left(), d.rect.top(), static_cast<Real>(d.rect.width()), static_cast<Real>(d.rect.height())) / scale;
       out.push_back(std::move(f));
     }
   }
@@ -102,10 +108,15 @@ bool LandmarkDetector::detect(const cv::Mat& grey, FaceLandmarks* out, const Eig
 }
 
 FaceLandmarks LandmarkDetector::fit(const cv::Mat& grey, const Eigen::Vector4d& box) const {
-  const dlib::cv_image<unsigned char> view(grey);
-  const dlib::rectangle r(std::lround(box[0]), std::lround(box[1]), std::lround(box[0] + box[2] - 1),
-                          std::lround(box[1] + box[3] - 1));
-  return shape_of(impl_->predictor(view, r), r, 0.0, 1.0);
+  cv::Mat fine;
+  cv::resize(grey, fine, cv::Size(), 2, 2, cv::INTER_LINEAR);
+  const dlib::cv_image<unsigned char> view(fine);
+  const dlib::rectangle r(std::lround(2 * box[0]), std::lround(2 * box[1]), std::lround(2 * (box[0] + box[2]) - 1),
+                          std::lround(2 * (box[1] + box[3]) - 1));
+  FaceLandmarks f = shape_of(impl_->predictor(view, r), r, 0.0, 2.0);
+  f.points.array() -= 0.25;
+  f.box = box;
+  return f;
 }
 
 const std::vector<LandmarkContour>& landmark_contours() {

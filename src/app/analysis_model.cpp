@@ -124,9 +124,9 @@ Status AnalysisRenderer::draw(const SimState& state, const Controls& controls, b
 
 Status render_synthetic_frame(AnalysisRenderer& r, const AnalysisView& v, const SimState& state, const Controls& controls,
                               const HeadPose& pose, const Eigen::Vector2d& centre, Real blur_sigma, Real noise_sigma,
-                              unsigned seed, cv::Mat* grey) {
+                              unsigned seed, cv::Mat* grey, bool painted) {
   Image big;
-  if (Status s = r.draw(state, controls, true, 2, &big); !s) return s;
+  if (Status s = r.draw(state, controls, painted, 2, &big); !s) return s;
   cv::Mat rgb(big.height, big.width, CV_8UC3, big.rgb.data());
   cv::Mat moved;
   if (pose.tx != 0 || pose.ty != 0 || pose.roll_deg != 0) {

@@ -86,11 +86,11 @@ class AnalysisRenderer {
   Matrix3X positions_, painted_positions_;
 };
 
-/// A synthetic frame at the view's size: rendered painted at 2x, moved by the head pose (image
+/// A synthetic frame at the view's size: rendered painted (or bare skin) at 2x, moved by the head pose (image
 /// warp about `head_centre`), box-filtered down, converted to grey, then blurred and noised.
 Status render_synthetic_frame(AnalysisRenderer& renderer, const AnalysisView& view, const SimState& state,
                               const Controls& controls, const HeadPose& pose, const Eigen::Vector2d& head_centre,
-                              Real blur_sigma, Real noise_sigma, unsigned seed, cv::Mat* grey);
+                              Real blur_sigma, Real noise_sigma, unsigned seed, cv::Mat* grey, bool painted = true);
 
 /// The head rotation centre of a view: the projected centre of the face's bounds.
 Eigen::Vector2d head_centre(const World& world, const AnalysisView& view);

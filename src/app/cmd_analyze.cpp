@@ -266,6 +266,7 @@ Runner add_synth_video(CLI::App& app) {
     SceneArgs scene;
     std::string script, expression, out, size = "256x256";
     int frames = 0, seed = 1, supersample = 2;
+    bool bare = false;
     double noise = 0, blur = 0, head_translation = 0, head_rotation = 0, fps = 25;
     bool video = false;
   };
@@ -284,6 +285,7 @@ Runner add_synth_video(CLI::App& app) {
   sub->add_option("--head-rotation", a->head_rotation, "largest in-plane head rotation, degrees")->capture_default_str();
   sub->add_option("--seed", a->seed, "noise seed")->capture_default_str();
   sub->add_option("--supersample", a->supersample, "anti-aliasing of the renderer (1..4)")->capture_default_str();
+  sub->add_flag("--bare", a->bare, "render the skin without the make-up (for footage-style analysis with landmarks)");
   sub->add_flag("--video", a->video, "also write video.mp4 of the frames");
   sub->add_option("--fps", a->fps, "frame rate written with the video")->capture_default_str();
   return [a] {
@@ -362,7 +364,7 @@ Runner add_synth_video(CLI::App& app) {
       const HeadPose pose = head_path(k, n, a->head_translation, a->head_rotation);
       cv::Mat grey;
       if (Status s = render_synthetic_frame(renderer, view, state, c, pose, centre, a->blur, a->noise,
-                                            static_cast<unsigned>(a->seed) * 7919u + static_cast<unsigned>(k), &grey);
+                                            static_cast<unsigned>(a->seed) * 7919u + static_cast<unsigned>(k), &grey, !a->bare);
           !s)
         throw UsageError{s.message};
       char name[40];
@@ -404,6 +406,7 @@ Runner add_synth_video(CLI::App& app) {
               {"head_translation_px", a->head_translation},
               {"head_rotation_deg", a->head_rotation},
               {"seed", a->seed},
+              {"bare", a->bare},
               {"animation", a->script.empty() ? "--expression " + a->expression : a->script},
               {"duration_s", timeline.duration},
               {"settle", "static equilibrium (L-BFGS, residual force < 1e-5) every frame, warm-started"},
@@ -542,7 +545,13 @@ Runner add_analyze(CLI::App& app) {
                 << li.frame.score << "); model framed on it in " << li.renders << " renderings, landmarks within "
                 << li.residual_px << " px RMS" << std::defaultfloat << "\n";
     }
-    const ResponseSampling sampling = response_sampling(w, mk, cam.view);
+    // outline samples 1 px apart on make-up edges; on landmark contours about half the landmarks'
+    // spacing (interocular / 16): each landmark is one observation, and denser samples of the same
+    // jittering point made its noise pass the estimator's noise threshold as a muscle (under rigid
+    // motion of the astronaut photo: a false corrugator of 0.36 at 1 px, a mentalis of 0.17 at
+    // interocular / 32)
+    const Real sample_spacing = landmark_mode ? std::max(1.0, interocular_distance(li.frame.points) / 16) : 1.0;
+    const ResponseSampling sampling = response_sampling(w, mk, cam.view, sample_spacing);
     if (a->auto_init && known_camera) {
       // a synthetic sequence: the model's own outlines, projected by the sequence's camera
       const SimState rest = make_rest_state(w.model);
@@ -830,6 +839,7 @@ Runner add_analyze(CLI::App& app) {
                  {"camera", known_camera ? "known (" + camera_path + ")" : "frontal guess, registered to frame 0"},
                  {"features", landmark_mode ? "landmarks (dlib 68-point predictor)" : "make-up contours"},
                  {"flagged_frames", flagged},
+                 {"head_centre_px", {model_est.response().head_centre.x(), model_est.response().head_centre.y()}},
                  {"min_confidence", a->min_confidence},
                  {"contours", json::array()},
                  {"snake_iterations_mean", std::accumulate(iterations.begin(), iterations.end(), 0.0) / n},

@@ -255,7 +255,7 @@ TEST(AnalyzeCli, FootageStartsFromTheFaceDetector) {
         .copyTo(placed(cv::Rect(30, 12, std::min(small.cols, f.cols - 30), std::min(small.rows, f.rows - 12))));
     ASSERT_TRUE(cv::imwrite(foot + name, placed));
   }
-  Out a = sh("analyze " + foot + " --auto-init --no-panels -o " + out);
+  Out a = sh("analyze " + foot + " --auto-init --detector haar --no-panels -o " + out);
   ASSERT_EQ(a.code, 0) << a.output;
   EXPECT_NE(a.output.find("face found"), std::string::npos) << a.output;
   EXPECT_NE(a.output.find("aligned to the frame"), std::string::npos) << a.output;
