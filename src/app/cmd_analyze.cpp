@@ -620,7 +620,7 @@ Runner add_analyze(CLI::App& app) {
     }
     json contours_frames = json::array();
     struct Timing {
-      double potential = 0, snakes = 0, model = 0, rules = 0, refine = 0, render = 0;
+      double landmarks = 0, potential = 0, snakes = 0, model = 0, rules = 0, refine = 0, render = 0;
     };
     std::vector<Timing> timing;
     std::vector<int> iterations;
@@ -635,6 +635,7 @@ Runner add_analyze(CLI::App& app) {
       // landmarks: this frame's detection (the face followed from the last), else the predictor in
       // the last box; the snakes are held to its contours
       bool missed = false;
+      const auto t_landmarks = std::chrono::steady_clock::now();
       if (landmark_mode && k > 0) {
         const Eigen::Vector4d last = face.box;
         if (!landmarker.detect(frames[k], &face, &last)) {
@@ -646,6 +647,7 @@ Runner add_analyze(CLI::App& app) {
       if (landmark_mode)
         if (Status s = tracker.set_priors(contours_from_landmarks(face.points), a->prior_stiffness); !s)
           throw UsageError{"frame " + std::to_string(k) + ": " + s.message};
+      tm.landmarks = since(t_landmarks);
       const TrackSummary ts = tracker.track(frames[k]);
       if (!ts.status) throw UsageError{"frame " + std::to_string(k) + ": " + ts.status.message};
       tm.potential = ts.potential_seconds;
@@ -752,6 +754,7 @@ Runner add_analyze(CLI::App& app) {
     const double n = static_cast<double>(frames.size());
     Timing sum;
     for (const Timing& t : timing) {
+      sum.landmarks += t.landmarks;
       sum.potential += t.potential;
       sum.snakes += t.snakes;
       sum.model += t.model;
@@ -759,9 +762,9 @@ Runner add_analyze(CLI::App& app) {
       sum.refine += t.refine;
       sum.render += t.render;
     }
-    const double track_fps = n / std::max(sum.potential + sum.snakes, 1e-9);
-    const double table_fps = n / std::max(sum.potential + sum.snakes + sum.model + sum.rules, 1e-9);
-    const double full_fps = n / std::max(sum.potential + sum.snakes + sum.model + sum.rules + sum.refine, 1e-9);
+    const double track_fps = n / std::max(sum.landmarks + sum.potential + sum.snakes, 1e-9);
+    const double table_fps = n / std::max(sum.landmarks + sum.potential + sum.snakes + sum.model + sum.rules, 1e-9);
+    const double full_fps = n / std::max(sum.landmarks + sum.potential + sum.snakes + sum.model + sum.rules + sum.refine, 1e-9);
     {
       std::vector<Series> ser(4);
       ser[0] = {"potential", {}, cv::Scalar(120, 120, 120)};
@@ -851,6 +854,7 @@ Runner add_analyze(CLI::App& app) {
                  {"seconds",
                   {{"response", response_seconds},
                    {"response_cached", cached},
+                   {"landmarks", sum.landmarks},
                    {"potential", sum.potential},
                    {"snakes", sum.snakes},
                    {"model_estimator", sum.model},
