@@ -391,7 +391,23 @@ Status start_calibration(const EstimatorOptions& options, const std::vector<Feat
   std::string why;
   if (!response->is_valid(&why)) return Status::error("model response: " + why);
   if (!options.is_valid(&why)) return Status::error("estimator options: " + why);
-  if (options.register_first_frame) {
+  if (options.register_first_frame && options.corresponding_points) {
+    // the similarity of corresponding points (Umeyama), no closest-point search
+    Index n = 0;
+    for (const ResponseContour& rc : response->contours)
+      if (const FeatureContour* t = find_tracked(contours, rc.name); t && t->points.cols() == rc.rest.cols()) n += rc.rest.cols();
+    Matrix2X from(2, n), to(2, n);
+    Index at = 0;
+    for (const ResponseContour& rc : response->contours) {
+      const FeatureContour* t = find_tracked(contours, rc.name);
+      if (!t || t->points.cols() != rc.rest.cols()) continue;
+      from.middleCols(at, rc.rest.cols()) = rc.rest;
+      to.middleCols(at, rc.rest.cols()) = t->points;
+      at += rc.rest.cols();
+    }
+    *registration = fit_similarity(from, to);
+    *response = registered(*response, *registration);
+  } else if (options.register_first_frame) {
     *registration = register_similarity(*response, contours, options.max_match_distance);
     *response = registered(*response, *registration);
   }
@@ -442,8 +458,18 @@ Status ModelEstimator::calibrate(const std::vector<FeatureContour>& contours) {
     hint_.emplace_back(static_cast<std::size_t>(rc.rest.cols()), -1);
   }
   int used = 0;
+  offset2_.clear();
   for (const ResponseContour& rc : response_.contours) {
     const FeatureContour* t = find_tracked(contours, rc.name);
+    if (options_.corresponding_points) {
+      if (t && t->points.cols() != rc.rest.cols())
+        return Status::error("tracked contour '" + rc.name + "' has " + std::to_string(t->points.cols()) +
+                             " points, the model's outline " + std::to_string(rc.rest.cols()) + " (corresponding points)");
+      offset2_.push_back(t ? Matrix2X(rc.rest - t->points) : Matrix2X());
+      offset_.emplace_back(static_cast<std::size_t>(rc.rest.cols()), t ? 0.0 : kNaN);
+      if (t) used += 2 * static_cast<int>(rc.rest.cols());
+      continue;
+    }
     if (!t) {
       offset_.emplace_back(static_cast<std::size_t>(rc.rest.cols()), kNaN);
       continue;
@@ -533,6 +559,39 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
         }
         // corners of the outline as predicted now (they sharpen and soften with the expression)
         const std::vector<Real> wk = corner_weights(q0, rc.closed, options_.corner_deg);
+        if (options_.corresponding_points) {
+          // both coordinates of each point against its counterpart, less the calibrated offset
+          if (tracked[k]->points.cols() != rc.rest.cols())
+            return Status::error("tracked contour '" + rc.name + "' changed its number of points");
+          const Matrix2X& tp = tracked[k]->points;
+          const Index m = tp.cols();
+          for (Index j = 0; j < m; ++j) {
+            const Eigen::Vector2d local = Eigen::Vector2d(q0.col(j)) - centre;
+            const Eigen::Vector2d q = zoom * (R * local) + centre + t;
+            const Eigen::Vector2d e = q - Eigen::Vector2d(tp.col(j)) - Eigen::Vector2d(offset2_[k].col(j));
+            // the tracked curve's direction at the point: across it the full weight, along it
+            // `tangential_weight` (landmarks jitter most along their contour)
+            const Index ja = rc.closed ? (j + m - 1) % m : std::max<Index>(j - 1, 0);
+            const Index jb = rc.closed ? (j + 1) % m : std::min<Index>(j + 1, m - 1);
+            Eigen::Vector2d tangent = tp.col(jb) - tp.col(ja);
+            if (tangent.norm() < 1e-9) tangent = Eigen::Vector2d(1, 0);
+            tangent.normalize();
+            const Eigen::Vector2d normal(-tangent.y(), tangent.x());
+            const std::pair<Eigen::Vector2d, Real> dirs[2] = {{normal, 1.0}, {tangent, options_.tangential_weight}};
+            for (const auto& [d, wd] : dirs) {
+              if (wd <= 0) continue;
+              Eigen::VectorXd row(P + kHeadParameters);
+              for (Index p = 0; p < P; ++p) row[p] = zoom * d.dot(R * dq[static_cast<std::size_t>(p)].col(j));
+              row[P] = d.x();
+              row[P + 1] = d.y();
+              row[P + 2] = zoom * d.dot(dR * local);
+              row[P + 3] = zoom * d.dot(R * local);
+              rows.push_back(wd * row);
+              res.push_back(wd * d.dot(e));
+            }
+          }
+          continue;
+        }
         for (Index j = 0; j < rc.rest.cols(); ++j) {
           const Real off = offset_[k][static_cast<std::size_t>(j)];
           if (!std::isfinite(off)) continue;
@@ -603,19 +662,35 @@ ContractionEstimate ModelEstimator::estimate(const std::vector<FeatureContour>& 
   };
   // every identifiable parameter not held; the others stay at their lower bounds
   const std::vector<bool>& all = free_;
-  if (Status s = pass(options_.sparsity, all); !s) {
+  auto solve = [&]() -> Status {
+    if (Status s = pass(options_.sparsity, all); !s) return s;
+    if (options_.sparsity > 0) {
+      // relaxed lasso: the L1 pass picks the active muscles, a plain pass refits them without shrinkage
+      std::vector<bool> active(static_cast<std::size_t>(P));
+      for (Index p = 0; p < P; ++p)
+        active[static_cast<std::size_t>(p)] =
+            free_[static_cast<std::size_t>(p)] && (response_.params[static_cast<std::size_t>(p)].is_jaw || x_[p] > lower[p]);
+      if (Status s = pass(0.0, active); !s) return s;
+    }
+    return Status::success();
+  };
+  const Eigen::VectorXd warm = x_;
+  if (Status s = solve(); !s) {
     out.status = s;
     return out;
   }
-  if (options_.sparsity > 0) {
-    // relaxed lasso: the L1 pass picks the active muscles, a plain pass refits them without shrinkage
-    std::vector<bool> active(static_cast<std::size_t>(P));
-    for (Index p = 0; p < P; ++p)
-      active[static_cast<std::size_t>(p)] =
-          free_[static_cast<std::size_t>(p)] && (response_.params[static_cast<std::size_t>(p)].is_jaw || x_[p] > lower[p]);
-    if (Status s = pass(0.0, active); !s) {
-      out.status = s;
-      return out;
+  if (options_.restart_from_rest && warm.head(P).cwiseAbs().maxCoeff() > 0) {
+    // the responses saturate (quadratic in c), so the fit is not convex: from the last frame's
+    // estimate Gauss-Newton can stay in a local minimum while the face relaxes. A second start from
+    // the relaxed face (the head pose kept) wins when it fits better.
+    const Eigen::VectorXd first = x_;
+    const Real first_rms = rms;
+    x_ = warm;
+    x_.head(P).setZero();
+    for (Index p = 0; p < P; ++p) x_[p] = std::clamp(0.0, lower[p], upper[p]);
+    if (Status s = solve(); !s || !(rms < first_rms)) {
+      x_ = first;
+      rms = first_rms;
     }
   }
   out.values.assign(static_cast<std::size_t>(P), 0);

@@ -209,6 +209,10 @@ ResponseSampling response_sampling(const World& w, const Makeup& mk, const Analy
   return s;
 }
 
+Matrix2X sample_polyline(const ResponseSampling& sampling, std::size_t k, const Matrix2X& points) {
+  return apply_samples(sampling.segment.at(k), sampling.fraction.at(k), points);
+}
+
 std::vector<Matrix2X> sampled_outlines(const World& w, const Makeup& mk, const AnalysisView& v,
                                        const ResponseSampling& sampling, const SimState& state) {
   std::vector<Matrix2X> out;

@@ -109,6 +109,10 @@ struct ResponseSampling {
 ResponseSampling response_sampling(const World& world, const Makeup& makeup, const AnalysisView& view,
                                    Real spacing = 1.0);
 
+/// Points along polyline `points` at contour k's samples (the same segment and fraction as on the
+/// model's outline): the counterparts of the response's points on a polyline through corresponding
+/// vertices (landmark contours).
+Matrix2X sample_polyline(const ResponseSampling& sampling, std::size_t k, const Matrix2X& points);
 /// The response contours' points (one 2 x K block per contour) of the model in `state`.
 std::vector<Matrix2X> sampled_outlines(const World& world, const Makeup& makeup, const AnalysisView& view,
                                        const ResponseSampling& sampling, const SimState& state);

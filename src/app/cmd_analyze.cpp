@@ -422,6 +422,34 @@ Runner add_synth_video(CLI::App& app) {
 
 // ================================================================ analyze
 
+namespace {
+
+// The landmark contours as the snakes refined them: each landmark moves with the snake at its
+// arc-length fraction along the prior (the snake nodes are anchored at equal fractions of it).
+std::vector<FeatureContour> refined_landmarks(const std::vector<FeatureContour>& priors, const std::vector<FeatureContour>& snakes) {
+  std::vector<FeatureContour> out = priors;
+  for (FeatureContour& c : out) {
+    const auto it = std::find_if(snakes.begin(), snakes.end(), [&](const FeatureContour& s) { return s.name == c.name; });
+    if (it == snakes.end()) continue;
+    const Matrix2X& nodes = it->points;
+    const Index m = c.points.cols(), n = nodes.cols();
+    const Index segs = c.closed ? m : m - 1;
+    std::vector<Real> cum(static_cast<std::size_t>(segs) + 1, 0.0);
+    for (Index i = 0; i < segs; ++i) cum[i + 1] = cum[i] + (c.points.col((i + 1) % m) - c.points.col(i)).norm();
+    if (!(cum.back() > 0) || n < 2) continue;
+    for (Index v = 0; v < m; ++v) {
+      const Real u = cum[v] / cum.back();                       // the vertex's fraction along the prior
+      const Real at = u * static_cast<Real>(c.closed ? n : n - 1);  // ... in snake node steps
+      const Index i0 = std::min<Index>(static_cast<Index>(std::floor(at)), c.closed ? n - 1 : n - 2);
+      const Real f = at - static_cast<Real>(i0);
+      c.points.col(v) = (1 - f) * nodes.col(i0) + f * nodes.col((i0 + 1) % n);
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
 Runner add_analyze(CLI::App& app) {
   auto* sub = app.add_subcommand("analyze",
                                  "track facial features with snakes, estimate muscle contractions, animate the model (Fig. 7)");
@@ -596,6 +624,26 @@ Runner add_analyze(CLI::App& app) {
     eo.sparsity = a->sparsity;
     eo.register_first_frame = !known_camera;
     eo.estimate_head_scale = landmark_mode;
+    eo.corresponding_points = landmark_mode;
+    eo.restart_from_rest = landmark_mode;
+    if (landmark_mode) {
+      // point to line through the corresponding point: dlib's landmarks jitter most along their
+      // contours (a false mentalis of 0.25-0.38 under rigid motion with the along-curve residual)
+      eo.tangential_weight = 0;
+      // the lasso's noise threshold assumes independent residuals; several samples share each
+      // landmark's noise, so the threshold grows with the square root of the samples per landmark
+      // (about 2 here: 3 -> 4.2; at 3 a false zygomaticus of 0.17 under rigid motion)
+      std::size_t samples = 0, landmarks = 0;
+      for (std::size_t c = 0; c < sampling.segment.size(); ++c) samples += sampling.segment[c].size();
+      for (const LandmarkContour& d : landmark_contours()) landmarks += d.ids.size();
+      eo.noise_threshold *= std::sqrt(std::max<Real>(1.0, static_cast<Real>(samples) / static_cast<Real>(landmarks)));
+      std::cout << "landmark fit: " << samples << " outline samples on " << landmarks << " landmarks, noise threshold "
+                << std::setprecision(3) << eo.noise_threshold << std::defaultfloat << "\n";
+    }
+    // landmark noise is about a pixel and an expression moves a landmark several: Huber weights at
+    // 0.3 px (for point-to-curve residuals on make-up edges) made the smile's mouth corners outliers
+    // and the zygomaticus was estimated 0 on the model's own bare-skin smile
+    if (landmark_mode) eo.huber_px = 0;
     // the paper's rules read the make-up contours (hairline, nasolabial furrows, chin boss)
     const bool rules_on = !landmark_mode;
     eo.rule_ties = default_rule_ties(w);
@@ -655,16 +703,22 @@ Runner add_analyze(CLI::App& app) {
       iterations.push_back(ts.iterations);
       if (!ts.converged) ++unconverged;
       const std::vector<FeatureContour> cs = tracker.contours();
+      // landmarks: the estimator reads the snake-refined landmark contours at the response's samples
+      std::vector<FeatureContour> fit_input = cs;
+      if (landmark_mode) {
+        fit_input = refined_landmarks(contours_from_landmarks(face.points), cs);
+        for (std::size_t c = 0; c < fit_input.size(); ++c) fit_input[c].points = sample_polyline(sampling, c, fit_input[c].points);
+      }
       ContractionEstimate em, er;
       if (k == 0) {
-        if (Status s = model_est.calibrate(cs); !s) throw UsageError{"frame 0: " + s.message};
+        if (Status s = model_est.calibrate(fit_input); !s) throw UsageError{"frame 0: " + s.message};
         if (rules_on)
           if (Status s = rule_est.calibrate(cs); !s) throw UsageError{"frame 0: " + s.message};
         em.values.assign(params.size(), 0.0);
         er.values.assign(params.size(), 0.0);
       } else {
         auto t0 = std::chrono::steady_clock::now();
-        em = model_est.estimate(cs);
+        em = model_est.estimate(fit_input);
         tm.model = since(t0);
         t0 = std::chrono::steady_clock::now();
         if (rules_on) er = rule_est.estimate(cs);
@@ -674,7 +728,7 @@ Runner add_analyze(CLI::App& app) {
         if (!er.status) throw UsageError{"frame " + std::to_string(k) + ": " + er.status.message};
         t0 = std::chrono::steady_clock::now();
         if (a->refine > 0) {
-          em = refine_model.refine([&](const LocalModel& lm) { return model_est.estimate(cs, &lm); }, em);
+          em = refine_model.refine([&](const LocalModel& lm) { return model_est.estimate(fit_input, &lm); }, em);
           if (rules_on) er = refine_rules.refine([&](const LocalModel& lm) { return rule_est.estimate(cs, &lm); }, er);
         }
         tm.refine = since(t0);

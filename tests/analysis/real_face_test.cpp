@@ -242,13 +242,41 @@ TEST(RealFace, RigidMotionIsHeadPoseNotExpression) {
     physface::apply_head_pose(truth[k], c, &moved_true);
     physface::apply_head_pose(est, h, &moved_est);
     // dlib's landmarks are not exactly equivariant: the face centre within 1 px, the central
-    // 120 px within 1.5 px (measured: 0.40-0.71 and 1.11 px, roll within 0.26 deg, zoom 0.5 %)
+    // 120 px within 1.5 px (docs/analysis.md has the measured figures)
     EXPECT_LE((moved_true - moved_est).colwise().norm().maxCoeff(), 1.5) << "frame " << k;
     Matrix2X centre_true(2, 1), centre_est(2, 1);
     centre_true.col(0) = centre_est.col(0) = c;
     physface::apply_head_pose(truth[k], c, &centre_true);
     physface::apply_head_pose(est, h, &centre_est);
     EXPECT_LE((centre_true - centre_est).norm(), 1.0) << "frame " << k;
+  }
+}
+
+// The landmark path on an expression with known truth: the model's own smile rendered without
+// make-up (synth-video --bare), analysed as footage (no camera file, dlib's landmarks). The
+// zygomaticus must follow the truth; docs/analysis.md reports all six expressions.
+TEST(RealFace, LandmarksFollowABareSkinSmile) {
+  const std::string d = dir("smile");
+  ASSERT_EQ(sh("synth-video --expression happiness --frames 12 --noise 5 --bare -o " + d + "/seq").code, 0);
+  fs::create_directories(d + "/frames");
+  for (const auto& e : fs::directory_iterator(d + "/seq/frames")) fs::copy_file(e.path(), d + "/frames/" + e.path().filename().string());
+  const physface::test::CliRun r = sh("analyze " + d + "/frames --auto-init --no-panels -o " + d + "/out");
+  ASSERT_EQ(r.code, 0) << r.output;
+  const Table truth = read_csv(d + "/seq/truth.csv"), est = read_csv(d + "/out/contractions_model.csv");
+  ASSERT_EQ(truth.rows.size(), est.rows.size());
+  for (const char* m : {"zygomatic_major_right", "zygomatic_major_left"}) {
+    double ss = 0, st = 0, se = 0, stt = 0, see = 0, ste = 0;
+    const double n = static_cast<double>(truth.rows.size());
+    for (std::size_t k = 0; k < truth.rows.size(); ++k) {
+      const double t = truth.at(k, m), e = est.at(k, m);
+      ss += (t - e) * (t - e);
+      st += t, se += e, stt += t * t, see += e * e, ste += t * e;
+    }
+    const double rms = std::sqrt(ss / n);
+    const double corr = (ste - st * se / n) / std::sqrt((stt - st * st / n) * (see - se * se / n));
+    // measured: RMS 0.12-0.15, r 0.86-0.94 (the onset is missed below the noise threshold)
+    EXPECT_LE(rms, 0.2) << m;
+    EXPECT_GE(corr, 0.8) << m;
   }
 }
 

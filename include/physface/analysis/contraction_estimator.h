@@ -118,6 +118,20 @@ struct EstimatorOptions {
   /// Also a zoom of the head about its centre (the face nearer or farther from the camera): on for
   /// footage, off when the camera of a synthetic sequence is known exactly.
   bool estimate_head_scale = false;
+  /// The tracked contours are given sampled at the response's points, point j of tracked contour k
+  /// corresponding to point j of response contour k (landmark contours: the same landmarks on the
+  /// frame and on the model). The fit then uses both coordinates of each point (point to point)
+  /// instead of point-to-curve distances, and the first frame is registered by the similarity of
+  /// the corresponding points. A thin outline (the outer lips at the mouth corners) no longer lets a
+  /// point match the wrong side of the curve, nor hides motion along the curve.
+  bool corresponding_points = false;
+  /// Corresponding points: the weight of the residual along the tracked curve, relative to the one
+  /// across it (1: plain point to point; 0: point to line through the corresponding point).
+  Real tangential_weight = 0.25;
+  /// Model estimator: besides the warm start from the previous frame, solve from the relaxed face
+  /// and keep the better fit (the responses saturate, so the fit has local minima; on landmark
+  /// contours a relaxing smile stayed at 0.5 from the warm start).
+  bool restart_from_rest = false;
   /// Register the model's outlines to the first frame by a similarity transform (real footage,
   /// a different face or camera). Off when the camera of a synthetic sequence is known exactly.
   bool register_first_frame = false;
@@ -210,6 +224,7 @@ class ModelEstimator {
   std::vector<std::pair<Index, std::pair<Index, Real>>> ties_;  // follower -> (leader, ratio)
   EstimatorOptions options_;
   std::vector<std::vector<Real>> offset_;  // per contour, per point: signed distance at calibration
+  std::vector<Matrix2X> offset2_;          // corresponding points: per contour, the vector offsets at calibration
   std::vector<std::vector<Real>> weight_;  // per contour, per point: corner weight
   std::vector<std::vector<Index>> hint_;   // per contour, per point: the tracked segment matched last
   std::vector<Index> tracked_index_;       // per response contour: index in the tracked set (-1: absent)
