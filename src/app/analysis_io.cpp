@@ -52,12 +52,16 @@ bool matrix_from_json(const json& a, Matrix2X* m) {
 Status parse_json_file(const std::string& path, json* out) {
   std::error_code ec;
   if (!fs::exists(path, ec)) return Status::error(path + ": no such file");
+  if (fs::is_directory(path, ec)) return Status::error(path + ": is a directory, expected a JSON file");
+  if (!fs::is_regular_file(path, ec)) return Status::error(path + ": not a regular file, expected a JSON file");
   std::ifstream in(path);
   if (!in) return Status::error(path + ": cannot be read");
   try {
     *out = json::parse(in);
   } catch (const json::parse_error& e) {
     return Status::error(path + ": not valid JSON (" + std::string(e.what()) + ")");
+  } catch (const std::exception& e) {
+    return Status::error(path + ": cannot be read (" + std::string(e.what()) + ")");
   }
   return Status::success();
 }
@@ -220,6 +224,17 @@ Status write_response_cache(const std::string& path, const FeatureResponse& r, c
          {"head_centre", {r.head_centre.x(), r.head_centre.y()}},
          {"contours", contours}};
   return write_text_file(path, j.dump() + "\n");
+}
+
+Status check_response_cache_path(const std::string& path) {
+  std::error_code ec;
+  if (!fs::exists(path, ec)) return Status::success();
+  json j;
+  if (Status s = parse_json_file(path, &j); !s)
+    return Status::error(s.message + "; --response names a file that is not a physface response cache, refusing to overwrite it");
+  if (!j.is_object() || !j.contains("key") || !j.contains("params") || !j.contains("contours"))
+    return Status::error(path + ": not a physface response cache (no key, params and contours); refusing to overwrite it");
+  return Status::success();
 }
 
 Status read_response_cache(const std::string& path, const CameraFile& key, const std::string& features,

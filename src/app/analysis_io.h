@@ -39,6 +39,9 @@ Status read_camera_json(const std::string& path, CameraFile* out);
 /// it was computed for (cache file).
 Status write_response_cache(const std::string& path, const FeatureResponse& r, const CameraFile& key,
                             const std::string& features);
+/// Fails when `path` exists and is not a response cache this program wrote (any other file, a
+/// directory): the cache may only ever replace its own kind of file.
+Status check_response_cache_path(const std::string& path);
 /// Fails (with a reason) when the file does not exist, is malformed or was made for another view,
 /// scene, feature set or parameter set.
 Status read_response_cache(const std::string& path, const CameraFile& key, const std::string& features,

@@ -511,7 +511,19 @@ Runner add_analyze(CLI::App& app) {
       throw UsageError{"--detector '" + a->detector + "': expected landmarks or haar"};
     if (!(a->prior_stiffness >= 0 && a->prior_stiffness <= 100)) throw UsageError{"--landmark-stiffness must lie in 0..100"};
     if (!(a->min_confidence >= 0 && a->min_confidence <= 1)) throw UsageError{"--min-confidence must lie in 0..1"};
-    // frames first: an unreadable or empty input, or a change of size, fails before any output
+    if (!a->response.empty())
+      if (Status s = check_response_cache_path(a->response); !s) throw UsageError{"--response " + s.message};
+    // the small input files before the frames: a bad contour or camera file fails before any work
+    std::vector<FeatureContour> initial;
+    if (!a->contours.empty())
+      if (Status s = read_contours_json(a->contours, &initial); !s) throw UsageError{s.message};
+    CameraFile cam;
+    bool known_camera = false;
+    if (!a->camera.empty()) {
+      if (Status s = read_camera_json(a->camera, &cam); !s) throw UsageError{s.message};
+      known_camera = true;
+    }
+    // then the frames: an unreadable or empty input, or a change of size, fails before any output
     std::vector<cv::Mat> frames;
     double fps = 25;
     std::string frame_dir;
@@ -520,22 +532,18 @@ Runner add_analyze(CLI::App& app) {
     if (width < 16 || height < 16) throw UsageError{a->input + ": frames of " + std::to_string(width) + "x" + std::to_string(height) + " are too small"};
     const fs::path input_dir = fs::is_directory(a->input) ? fs::path(a->input) : fs::path();
     // the camera of a synthetic sequence (exact), or a frontal guess registered to the first frame
-    CameraFile cam;
-    bool known_camera = false;
     std::string camera_path = a->camera;
     if (camera_path.empty() && !input_dir.empty() && fs::exists(input_dir / "camera.json")) camera_path = (input_dir / "camera.json").string();
     if (!camera_path.empty()) {
-      if (Status s = read_camera_json(camera_path, &cam); !s) throw UsageError{s.message};
+      if (a->camera.empty())
+        if (Status s = read_camera_json(camera_path, &cam); !s) throw UsageError{s.message};
       if (cam.view.width != width || cam.view.height != height)
         throw UsageError{camera_path + ": made for " + std::to_string(cam.view.width) + "x" + std::to_string(cam.view.height) +
                          " frames, the input is " + std::to_string(width) + "x" + std::to_string(height)};
       known_camera = true;
     }
-    // initial contours
-    std::vector<FeatureContour> initial;
-    if (!a->contours.empty()) {
-      if (Status s = read_contours_json(a->contours, &initial); !s) throw UsageError{s.message};
-    } else if (a->draw) {
+    // initial contours (a --contours file was read above)
+    if (a->contours.empty() && a->draw) {
       initial = draw_contours_with_mouse(frames[0]);
     }
     if (!a->auto_init)

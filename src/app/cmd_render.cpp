@@ -3,6 +3,8 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
+#include <cstdio>
 #include <chrono>
 #include <filesystem>
 #include <iomanip>
@@ -17,6 +19,7 @@
 #include "app/face_view.h"
 #include "physface/io/image_io.h"
 #include "physface/io/mesh_io.h"
+#include "physface/render/camera.h"
 #include "physface/render/contact_sheet.h"
 
 namespace physface {
@@ -150,8 +153,14 @@ std::vector<Still> read_batch(const std::string& path, const std::string& defaul
       Status st;
       if (key == "name") {
         auto n = v.value<std::string>();
-        if (!n || n->empty() || n->find('/') != std::string::npos)
+        if (!n || n->empty() || n->find('/') != std::string::npos || *n == "." || *n == "..")
           throw UsageError{where(v) + ": still.name: expected a file-name-safe string"};
+        // a NUL would cut the file name short (two names, one file); other control characters
+        // make names that no listing shows as typed
+        for (unsigned char ch : *n)
+          if (ch < 0x20 || ch == 0x7f)
+            throw UsageError{where(v) + ": still.name: contains a control character (code " + std::to_string(ch) + ")"};
+        if (n->size() > 200) throw UsageError{where(v) + ": still.name: longer than 200 bytes"};
         s.name = *n;
       } else if (key == "view") {
         auto n = v.value<std::string>();
@@ -178,6 +187,7 @@ std::vector<Still> read_batch(const std::string& path, const std::string& defaul
       } else if (key == "jaw") {
         auto d = v.value<double>();
         if (!d) throw UsageError{where(v) + ": still.jaw: expected degrees"};
+        if (!std::isfinite(*d)) throw UsageError{where(v) + ": still.jaw: must be a finite number of degrees"};
         s.request.jaw_deg = *d;
       } else {
         throw UsageError{where(v) + ": still." + key + ": unknown key (name, view, expression, au, muscle, jaw)"};
@@ -225,6 +235,18 @@ Runner add_batch(CLI::App& app) {
       Controls c;
       if (Status st = resolve_controls(w.rig, w.facs, s.request, &c); !st)
         throw UsageError{*file + ": still '" + s.name + "': " + st.message};
+      Status vs;
+      camera_preset(s.view, Vec3::Zero(), 1.0, &vs);
+      if (!vs) throw UsageError{*file + ": still '" + s.name + "': view: " + vs.message};
+    }
+    // the output directory must take files (a probe, removed again): /proc is a directory that
+    // root may "write" but where no file can be made
+    {
+      const fs::path probe = fs::path(*out) / (".physface-probe-" + std::to_string(getpid()));
+      std::FILE* f = std::fopen(probe.c_str(), "wb");
+      if (!f) throw UsageError{*out + ": cannot create files in the output directory"};
+      std::fclose(f);
+      fs::remove(probe, ec);
     }
     std::vector<const Still*> mine;
     for (std::size_t i = 0; i < all.size(); ++i)

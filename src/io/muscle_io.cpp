@@ -1,10 +1,25 @@
 #include "physface/io/muscle_io.h"
 
+#include <charconv>
+
 #include <algorithm>
 
 #include "io/toml_reader_internal.h"
 
 namespace physface {
+
+namespace {
+
+// an action unit key: the whole key a decimal number 1..100 ("12abc" and "012" are not AU 12)
+bool parse_au_number(const std::string& key, int* id) {
+  int v = 0;
+  const auto [end, ec] = std::from_chars(key.data(), key.data() + key.size(), v);
+  if (ec != std::errc() || end != key.data() + key.size() || v < 1 || v > 100 || std::to_string(v) != key) return false;
+  *id = v;
+  return true;
+}
+
+}  // namespace
 
 namespace {
 
@@ -149,8 +164,7 @@ Status load_facs_table(const std::string& path, const MuscleRig& rig, FacsTable*
       for (const auto& [k, v] : aus.raw()) {
         const std::string key(k.str());
         int id = 0;
-        try { id = std::stoi(key); } catch (...) { aus.fail(v, key, "action units are keyed by their number"); }
-        if (std::to_string(id) != key) aus.fail(v, key, "action units are keyed by their number");
+        if (!parse_au_number(key, &id)) aus.fail(v, key, "action units are keyed by their number (1..100)");
         TomlTable t = aus.sub(key);
         ActionUnit au;
         au.id = id;
@@ -169,7 +183,9 @@ Status load_facs_table(const std::string& path, const MuscleRig& rig, FacsTable*
       TomlTable un = top.sub("unexpressed");
       for (const auto& [k, v] : un.raw()) {
         const std::string key(k.str());
-        table.unexpressed.emplace_back(std::atoi(key.c_str()), un.string(key, ""));
+        int id = 0;
+        if (!parse_au_number(key, &id)) un.fail(v, key, "action units are keyed by their number (1..100)");
+        table.unexpressed.emplace_back(id, un.string(key, ""));
       }
       un.done();
     }
@@ -186,7 +202,8 @@ Status load_facs_table(const std::string& path, const MuscleRig& rig, FacsTable*
           TomlTable at = t.sub("aus");
           for (const auto& [ak, av] : at.raw()) {
             const std::string akey(ak.str());
-            const int id = std::atoi(akey.c_str());
+            int id = 0;
+            if (!parse_au_number(akey, &id)) at.fail(av, akey, "action units are keyed by their number (1..100)");
             if (!table.find_au(id))
               at.fail(av, akey, "action unit " + akey + " is not in the [au] table (valid: " + table.au_list() + ")");
             def.aus.push_back({id, at.real(akey, 0.0, 0.0, kMaxIntensity)});

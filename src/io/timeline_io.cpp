@@ -4,6 +4,10 @@
 
 namespace physface {
 
+namespace {
+constexpr Real kMaxScriptSeconds = 3600.0;  // the longest script, and the latest time an event may name
+}  // namespace
+
 Status load_timeline(const std::string& path, Timeline* out) {
   toml::table root;
   if (Status s = parse_toml_file(path, &root); !s) return s;
@@ -13,7 +17,7 @@ Status load_timeline(const std::string& path, Timeline* out) {
     TomlTable top(path, root, "");
     {
       TomlTable t = top.sub("script");
-      tl.duration = t.real("duration", tl.duration, 0.0, 3600.0, true);
+      tl.duration = t.real("duration", tl.duration, 0.0, kMaxScriptSeconds, true);
       tl.frame_every = t.integer("frame_every", tl.frame_every, 1, 100000);
       t.done();
     }
@@ -53,10 +57,12 @@ Status load_timeline(const std::string& path, Timeline* out) {
           e.request.jaw_deg = t.real("jaw", 0.0, -45.0, 60.0);
         }
         if (kinds != 1) t.fail_table("each event sets exactly one of expression, au, muscle or jaw");
-        e.start = t.real("start", 0.0, 0.0);
-        e.apex = t.real("apex", e.start, 0.0);
-        e.release = t.real("release", -1.0);
-        e.end = t.real("end", e.release, -1.0);
+        // times within the longest script (release and end are absent to hold to the end)
+        e.start = t.real("start", 0.0, 0.0, kMaxScriptSeconds);
+        e.apex = t.real("apex", e.start, 0.0, kMaxScriptSeconds);
+        e.release = t.has("release") ? t.real("release", 0.0, 0.0, kMaxScriptSeconds) : -1.0;
+        if (t.has("end") && !t.has("release")) t.fail_table("end needs a release (omit both to hold to the end)");
+        e.end = t.has("end") ? t.real("end", 0.0, 0.0, kMaxScriptSeconds) : e.release;
         const std::string interp = t.string("interpolation", "smooth", {"smooth", "linear"});
         e.interpolation = interp == "linear" ? Interpolation::linear : Interpolation::smooth;
         if (e.apex < e.start) t.fail_table("apex must not come before start");

@@ -4,6 +4,7 @@
 // every error names file:line:column and the dotted key (toml++ keeps the source position of each node).
 #include <toml++/toml.h>
 
+#include <limits>
 #include <optional>
 #include <set>
 #include <sstream>
@@ -65,7 +66,14 @@ class TomlTable {
     auto i = n->value_exact<int64_t>();
     if (!i) fail(*n, key, std::string("expected an integer, got ") + type_name(*n));
     check_range(*n, key, static_cast<Real>(*i), lo, hi, false);
-    return static_cast<Index>(*i);
+    return checked_index(*n, key, *i);
+  }
+  /// An id as the index type, never wrapped: 4294967357 must not act as vertex 61.
+  Index checked_index(const toml::node& n, const std::string& key, int64_t i) const {
+    if (i < std::numeric_limits<Index>::min() || i > std::numeric_limits<Index>::max())
+      fail(n, key, std::to_string(i) + " is out of range for an index (at most " +
+                       std::to_string(std::numeric_limits<Index>::max()) + ")");
+    return static_cast<Index>(i);
   }
   bool boolean(const std::string& key, bool fallback) {
     const toml::node* n = node(key);
@@ -115,7 +123,7 @@ class TomlTable {
     for (const auto& e : *a) {
       auto i = e.value_exact<int64_t>();
       if (!i) fail(*n, key, "expected an array of integers");
-      out.push_back(static_cast<Index>(*i));
+      out.push_back(checked_index(e, key, *i));
     }
     return out;
   }

@@ -283,3 +283,103 @@ TEST(HostileArguments, AreRefusedUpFrontWithOneLineAndNoOutput) {
   EXPECT_EQ(full.code, 2) << full.output;
   EXPECT_NE(full.output.find("could not write to standard output"), std::string::npos) << full.output;
 }
+
+namespace {
+
+std::string write_file(const std::string& name, const std::string& text) {
+  const std::string path = tmp(name);
+  std::ofstream(path, std::ios::binary) << text;
+  return path;
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// a copy of the default scene whose muscle or FACS file is `muscles` / `facs` (absolute paths)
+std::string scene_with(const std::string& name, const std::string& muscles, const std::string& facs) {
+  std::string text = read_file(std::string(PHYSFACE_ASSET_DIR) + "/scenes/face.toml");
+  const std::string assets = PHYSFACE_ASSET_DIR;
+  auto replace = [&](const std::string& from, const std::string& to) {
+    const std::size_t at = text.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) text.replace(at, from.size(), to);
+  };
+  replace("\"../faces/", "\"" + assets + "/faces/");
+  replace("\"../muscles/default.toml\"", "\"" + muscles + "\"");
+  replace("\"../facs/action_units.toml\"", "\"" + facs + "\"");
+  return write_file(name, text);
+}
+
+void expect_refused(const std::string& args, const std::string& says) {
+  SCOPED_TRACE(args);
+  const CliRun r = run(args);
+  EXPECT_EQ(r.code, 2) << r.output;
+  EXPECT_NE(r.output.find(says), std::string::npos) << r.output;
+  EXPECT_EQ(lines(r.output), 1) << r.output;
+}
+
+}  // namespace
+
+// Issue 23's remaining holes, each reproduced first: whole numbers only, ids never wrapped, script
+// times in range, batch names and views and the output directory checked before any work, and a
+// cache that never overwrites a file it did not write.
+TEST(HostileFiles, StrictKeysIdsTimesNamesAndOutputs) {
+  const std::string assets = PHYSFACE_ASSET_DIR;
+  const std::string muscles = assets + "/muscles/default.toml", facs = assets + "/facs/action_units.toml";
+  // "12abc" is not AU 12, in an expression's aus or in [au]
+  {
+    std::string text = read_file(facs);
+    const std::size_t at = text.find("aus = { 6 = 1.0, 12 = 1.0");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, std::string("aus = { 6 = 1.0, 12 = 1.0").size(), "aus = { 6 = 1.0, 12abc = 1.0");
+    const std::string scene = scene_with("au_key_scene.toml", muscles, write_file("au_key.toml", text));
+    expect_refused("muscles --scene " + scene, "12abc: action units are keyed by their number");
+  }
+  // a vertex id of 2^32 + 61 is refused, not read as vertex 61
+  {
+    std::string text = read_file(muscles);
+    const std::size_t at = text.find("attachment_vertex = 291");
+    ASSERT_NE(at, std::string::npos);
+    text.replace(at, std::string("attachment_vertex = 291").size(), "attachment_vertex = 4294967357");
+    const std::string scene = scene_with("vertex_id_scene.toml", write_file("vertex_id.toml", text), facs);
+    expect_refused("muscles --scene " + scene, "4294967357 is out of range for an index");
+  }
+  // animation script times: no negative release, no end without a release, nothing beyond an hour
+  const std::string anim = tmp("hostile_times");
+  fs::remove_all(anim);
+  const std::string head = "[script]\nduration = 1.0\n[[event]]\nexpression = \"happiness\"\n";
+  expect_refused("animate --no-render --script " + write_file("t1.toml", head + "start = 0.1\napex = 0.3\nrelease = -5\n") + " -o " + anim,
+                 "release: -5 is out of range");
+  expect_refused("animate --no-render --script " + write_file("t2.toml", head + "start = 0.1\napex = 0.5\nend = 0.2\n") + " -o " + anim,
+                 "end needs a release");
+  expect_refused("animate --no-render --script " + write_file("t3.toml", head + "start = 1e308\n") + " -o " + anim,
+                 "start: 1e+308 is out of range");
+  EXPECT_FALSE(fs::exists(anim));
+  // batch: a NUL in a name, a bad view in the last still, an output directory that takes no files;
+  // all refused before the first still is rendered
+  const std::string dir = tmp("hostile_batch");
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  expect_refused("batch " + write_file("nul.toml", std::string("[[still]]\nname = \"a\\u0000b\"\n")) + " -o " + dir,
+                 "still.name: contains a control character (code 0)");
+  expect_refused("batch " + write_file("view.toml", "[[still]]\nname = \"first\"\n[[still]]\nname = \"second\"\nview = \"sideways\"\n") +
+                     " -o " + dir,
+                 "still 'second': view:");
+  EXPECT_TRUE(fs::is_empty(dir));
+  expect_refused("batch " + std::string(PHYSFACE_TEST_DATA) + "/batch/four.toml -o /proc", "/proc: cannot create files in the output directory");
+  // analyze: --response never replaces a file that is not its cache; --contours and --camera name files
+  const std::string frames = tmp("hostile_frames");
+  fs::remove_all(frames);
+  fs::create_directories(frames);
+  for (const char* f : {"/a.png", "/b.png"}) fs::copy_file(std::string(PHYSFACE_TEST_DATA) + "/analysis/astronaut.png", frames + f);
+  const std::string video = write_file("my_video.mp4", "five kilobytes of the user's own video");
+  expect_refused("analyze " + frames + " --auto-init --response " + video + " -o " + tmp("hostile_out"), "refusing to overwrite it");
+  EXPECT_EQ(read_file(video), "five kilobytes of the user's own video");
+  expect_refused("analyze " + frames + " --contours " + frames + " -o " + tmp("hostile_out"), "is a directory, expected a JSON file");
+  expect_refused("analyze " + frames + " --auto-init --camera " + frames + " -o " + tmp("hostile_out"), "is a directory, expected a JSON file");
+  EXPECT_FALSE(fs::exists(tmp("hostile_out")));
+}
