@@ -5,6 +5,8 @@
 #include <cmath>
 #include <sstream>
 
+#include "physface/core/suggest.h"
+
 namespace physface {
 
 const ActionUnit* FacsTable::find_au(int id) const {
@@ -99,7 +101,12 @@ Status resolve_controls(const MuscleRig& rig, const FacsTable& facs, const Contr
   };
   for (const auto& e : req.expressions) {
     const ExpressionDef* def = facs.find_expression(e.name);
-    if (!def) return Status::error("unknown expression '" + e.name + "' (valid: " + facs.expression_list() + ")");
+    if (!def) {
+      std::vector<std::string> names;
+      for (const auto& x : facs.expressions) names.push_back(x.name);
+      return Status::error("unknown expression '" + e.name + "'" + did_you_mean(e.name, names) + " (valid: " +
+                           facs.expression_list() + ")");
+    }
     if (e.emphasis < 0 || e.emphasis > kMaxEmphasis)
       return Status::error("expression '" + e.name + "': emphasis " + fmt(e.emphasis) + " is out of range [0, " +
                            fmt(kMaxEmphasis) + "]");
@@ -128,7 +135,7 @@ Status resolve_controls(const MuscleRig& rig, const FacsTable& facs, const Contr
     if (i < 0) {
       std::string names;
       for (const auto& n : rig.names) names += (names.empty() ? "" : ", ") + n;
-      return Status::error("unknown muscle '" + m.name + "' (valid: " + names + ")");
+      return Status::error("unknown muscle '" + m.name + "'" + did_you_mean(m.name, rig.names) + " (valid: " + names + ")");
     }
     if (m.value < 0 || m.value > 1)
       return Status::error("muscle '" + m.name + "': contraction " + fmt(m.value) + " is out of range [0, 1]");

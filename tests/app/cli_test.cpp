@@ -383,3 +383,36 @@ TEST(HostileFiles, StrictKeysIdsTimesNamesAndOutputs) {
   expect_refused("analyze " + frames + " --auto-init --camera " + frames + " -o " + tmp("hostile_out"), "is a directory, expected a JSON file");
   EXPECT_FALSE(fs::exists(tmp("hostile_out")));
 }
+
+#include "physface/core/suggest.h"
+
+// A typo gets the name it was meant to be (issue 22): commands, options, expressions, muscles, and
+// a muscle without its side gets both sides. One line, exit 2.
+TEST(Typos, GetDidYouMean) {
+  const std::string out = tmp("typo.png");
+  fs::remove(out);
+  struct Case {
+    std::string args, says;
+  };
+  const std::vector<Case> cases = {
+      {"rendr -o " + out, "'rendr' is not a command; did you mean 'render'?"},
+      {"qwerty", "'qwerty' is not a command; commands: info, equilibrium"},
+      {"render --expresion happiness -o " + out, "did you mean --expression?"},
+      {"render --expression hapiness -o " + out, "unknown expression 'hapiness'; did you mean 'happiness'?"},
+      {"render --muscle zygomatic_major=0.5 -o " + out, "did you mean 'zygomatic_major_left' or 'zygomatic_major_right'?"},
+      {"render --muscle zygomatic_majr_left=0.5 -o " + out, "did you mean 'zygomatic_major_left'?"},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.args);
+    const CliRun r = run(c.args);
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_NE(r.output.find(c.says), std::string::npos) << r.output;
+    EXPECT_EQ(lines(r.output), 1) << r.output;
+    EXPECT_FALSE(fs::exists(out));
+  }
+  // the distance itself, and nothing suggested when nothing is near
+  EXPECT_EQ(physface::edit_distance("kitten", "sitting"), 3u);
+  EXPECT_EQ(physface::edit_distance("Render", "render"), 0u);
+  EXPECT_EQ(physface::did_you_mean("xyzzy", {"render", "batch"}), "");
+  EXPECT_EQ(physface::did_you_mean("bach", {"render", "batch"}), "; did you mean 'batch'?");
+}
