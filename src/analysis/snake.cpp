@@ -559,23 +559,10 @@ Matrix2X resample_polyline_count(const Matrix2X& points, Index count, bool close
 Matrix2X resample_polyline(const Matrix2X& points, Real spacing, bool closed) {
   const Index m = static_cast<Index>(points.cols());
   if (m < 2 || !(spacing > 0)) return points;
-  const Index n_seg = closed ? m : m - 1;
-  std::vector<Real> cum(static_cast<std::size_t>(n_seg) + 1, 0.0);
-  for (Index s = 0; s < n_seg; ++s) cum[s + 1] = cum[s] + (points.col((s + 1) % m) - points.col(s)).norm();
-  const Real length = cum.back();
+  Real length = 0;
+  for (Index s = 0; s < (closed ? m : m - 1); ++s) length += (points.col((s + 1) % m) - points.col(s)).norm();
   if (length == 0) return points.leftCols(1);
-  const Index steps = std::max<Index>(closed ? 3 : 1, static_cast<Index>(std::lround(length / spacing)));
-  const Index n_out = closed ? steps : steps + 1;
-  Matrix2X out(2, n_out);
-  Index seg = 0;
-  for (Index k = 0; k < n_out; ++k) {
-    const Real s = length * static_cast<Real>(k) / static_cast<Real>(steps);
-    while (seg + 1 < n_seg && cum[seg + 1] < s) ++seg;
-    const Real seg_len = cum[seg + 1] - cum[seg];
-    const Real t = seg_len > 0 ? std::clamp((s - cum[seg]) / seg_len, Real(0), Real(1)) : 0.0;
-    out.col(k) = (1 - t) * points.col(seg) + t * points.col((seg + 1) % m);
-  }
-  return out;
+  return resample_steps(points, std::max<Index>(closed ? 3 : 1, static_cast<Index>(std::lround(length / spacing))), closed);
 }
 
 }  // namespace physface

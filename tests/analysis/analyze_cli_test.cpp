@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "support/cli.h"
+#include "support/files.h"
 
 #include <algorithm>
 #include <array>
@@ -26,17 +27,8 @@ using nlohmann::json;
 using Out = physface::test::CliRun;
 constexpr auto sh = physface::test::run_physface;
 
-std::string dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / "physface_analyze_cli_test" / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d.string();
-}
-
-json read_json(const std::string& path) {
-  std::ifstream f(path);
-  return json::parse(f);
-}
+std::string dir(const std::string& name) { return physface::test::fresh_dir("physface_analyze_cli_test", name); }
+using physface::test::read_json;
 
 std::vector<std::vector<double>> read_table(const std::string& path, std::vector<std::string>* header);
 

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "support/cli.h"
+#include "support/files.h"
 
 #include <cmath>
 #include <filesystem>
@@ -33,17 +34,8 @@ const std::string kAstronaut = std::string(PHYSFACE_TEST_DATA) + "/analysis/astr
 // where the astronaut's face is in the 512 x 512 photograph (checked by eye on the landmarks)
 const Eigen::Vector2d kFaceCentre(222, 128);
 
-std::string dir(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / "physface_real_face_test" / name;
-  fs::remove_all(d);
-  fs::create_directories(d);
-  return d.string();
-}
-
-json read_json(const std::string& path) {
-  std::ifstream f(path);
-  return json::parse(f);
-}
+std::string dir(const std::string& name) { return physface::test::fresh_dir("physface_real_face_test", name); }
+using physface::test::read_json;
 
 struct Table {
   std::vector<std::string> header;
