@@ -26,6 +26,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(benchmark REQUIRED)
 find_package(OpenMP)
 find_package(dlib REQUIRED)  # Debian libdlib-dev: face detector and landmark predictor (analysis)
+find_package(OpenSSL REQUIRED)  # SHA-256 of input files for the rig's provenance
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
@@ -53,7 +54,7 @@ file(GLOB_RECURSE IO_SOURCES CONFIGURE_DEPENDS src/io/*.cpp)
 add_library(physface_io STATIC ${IO_SOURCES})
 target_include_directories(physface_io PUBLIC include PRIVATE src)
 target_link_libraries(physface_io PUBLIC physface_core PRIVATE assimp::assimp PkgConfig::TOMLPP
-  nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio)
+  nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio OpenSSL::Crypto)
 target_compile_definitions(physface_io PRIVATE PHYSFACE_ASSET_DIR="${PHYSFACE_ASSET_DIR}")
 
 # render: off-screen OpenGL through OSMesa
@@ -78,6 +79,7 @@ file(GLOB_RECURSE APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
 list(REMOVE_ITEM APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/app/session.cpp)
 add_executable(physface ${APP_SOURCES})
 target_include_directories(physface PRIVATE src)
+target_compile_definitions(physface PRIVATE PHYSFACE_VERSION="${PROJECT_VERSION}")
 target_link_libraries(physface PRIVATE physface_session physface_core physface_io physface_render physface_analysis
   CLI11::CLI11 nlohmann_json::nlohmann_json PkgConfig::TOMLPP benchmark::benchmark ${OpenCV_LIBS})
 

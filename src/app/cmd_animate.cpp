@@ -6,10 +6,13 @@
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <sstream>
 #include <unistd.h>
 
 #include "app/commands.h"
 #include "app/face_view.h"
+#include "app/output_files.h"
+#include "app/rig_bake.h"
 #include "physface/io/image_io.h"
 #include "physface/io/mesh_io.h"
 #include "physface/io/timeline_io.h"
@@ -17,6 +20,80 @@
 namespace physface {
 
 namespace fs = std::filesystem;
+
+namespace {
+
+// animate -o clip.glb: the script's events baked as morph targets (one per distinct request, at
+// full weight), the frames as weight tracks over them and a jaw rotation track, and how far that
+// linear approximation falls from the simulated frames
+class RigRecorder {
+ public:
+  // bakes the targets; false with *failure when a settle fails (exit 3)
+  bool bake(const World& w, const Timeline& timeline, std::string* failure) {
+    BakedShape relaxed;
+    if (!bake_shape(w, ControlRequest{}, "relaxed", &relaxed, failure)) return false;
+    relaxed_ = relaxed.positions;
+    for (const auto& e : timeline.events) {
+      const std::string name = request_shape_name(w, e.request);
+      std::size_t k = 0;
+      while (k < shapes_.size() && shapes_[k].name != name) ++k;
+      if (k == shapes_.size()) {
+        BakedShape s;
+        if (!bake_shape(w, e.request, name, &s, failure)) return false;
+        shapes_.push_back(std::move(s));
+      }
+      event_shape_.push_back(k);
+    }
+    return true;
+  }
+
+  void add_frame(const Timeline& timeline, Real t, Real jaw_deg, const Matrix3X& simulated) {
+    std::vector<Real> weights(shapes_.size(), 0.0);
+    for (std::size_t e = 0; e < timeline.events.size(); ++e) weights[event_shape_[e]] += timeline.events[e].weight(t);
+    const ShapeError err = shape_error(blend(relaxed_, shapes_, weights), simulated);
+    squared_ += err.rms * err.rms;
+    if (err.max > worst_) {
+      worst_ = err.max;
+      worst_time_ = t;
+    }
+    times_.push_back(t);
+    weights_.insert(weights_.end(), weights.begin(), weights.end());
+    jaw_.push_back(jaw_deg);
+  }
+
+  // writes the rig and its animation; the report line
+  std::string write(const World& w, const std::string& path, const std::string& script) {
+    nlohmann::json extras = {{"physface", rig_provenance(w)}};
+    extras["physface"]["script"] = script;
+    int jaw_node = -1;
+    GltfDocument doc = rig_document(w, relaxed_, shapes_, extras, &jaw_node);
+    GltfAnimation a;
+    a.name = fs::path(script).stem().string();
+    a.times = times_;
+    if (!shapes_.empty()) a.weights.push_back({kFaceNode, weights_});
+    if (jaw_node >= 0) {
+      GltfAnimation::Rotations r{jaw_node, {}};
+      for (Real deg : jaw_) r.values.emplace_back(Eigen::AngleAxisd(deg * std::acos(-1.0) / 180, w.model.jaw_axis.normalized()));
+      a.rotations.push_back(std::move(r));
+    }
+    if (!a.weights.empty() || !a.rotations.empty()) doc.animations.push_back(std::move(a));
+    if (Status s = write_glb(path, doc); !s) throw UsageError{s.message};
+    std::ostringstream line;
+    line << std::fixed << std::setprecision(4) << "the weight tracks over " << shapes_.size()
+         << " baked targets fall from the simulated frames by RMS " << std::sqrt(squared_ / std::max<std::size_t>(1, times_.size()))
+         << " cm, max " << worst_ << " cm (t = " << std::setprecision(2) << worst_time_ << " s)";
+    return line.str();
+  }
+
+ private:
+  Matrix3X relaxed_;
+  std::vector<BakedShape> shapes_;
+  std::vector<std::size_t> event_shape_;  // per timeline event: its target
+  std::vector<Real> times_, weights_, jaw_;
+  Real squared_ = 0, worst_ = 0, worst_time_ = 0;
+};
+
+}  // namespace
 
 Runner add_animate(CLI::App& app) {
   auto* sub = app.add_subcommand("animate", "run an animation script and write its frames (video, PNGs or meshes)");
@@ -30,7 +107,7 @@ Runner add_animate(CLI::App& app) {
   auto dynamics = std::make_shared<std::string>("dynamic");
   args->add(sub);
   sub->add_option("--script", *script, "animation script (.toml)")->required();
-  sub->add_option("-o,--output", *out, "out.mp4 / out.avi (video), or a directory (PNG frames)")->required();
+  sub->add_option("-o,--output", *out, "out.mp4 / out.avi (video), out.glb (glTF morph-weight animation over baked targets), or a directory (PNG frames)")->required();
   sub->add_flag("--meshes", *meshes, "also write each frame's epidermis as OBJ (output must be a directory)");
   sub->add_flag("--no-render", *no_render, "write meshes only: no images, no GL context");
   sub->add_option("--fps", *fps, "video frame rate; quasi-static: also frames per second of the script's time")->capture_default_str();
@@ -46,12 +123,16 @@ Runner add_animate(CLI::App& app) {
     std::string ext = fs::path(*out).extension().string();
     for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
     const bool to_video = ext == ".mp4" || ext == ".avi";
+    const bool to_rig = ext == ".glb";
     std::error_code ec;
     // `-o clip.gif` must not become a directory of PNGs named clip.gif
-    if (!to_video && !ext.empty() && !fs::is_directory(*out, ec))
-      throw UsageError{*out + ": '" + ext + "' is not a video format animate writes (use .mp4 or .avi, or a directory "
-                       "name without an extension for PNG frames)"};
-    if (to_video) {
+    if (!to_video && !to_rig && !ext.empty() && !fs::is_directory(*out, ec))
+      throw UsageError{*out + ": '" + ext + "' is not a format animate writes (use .mp4 or .avi, .glb for a glTF rig "
+                       "animation, or a directory name without an extension for PNG frames)"};
+    if (to_rig) {
+      if (*meshes) throw UsageError{*out + ": --meshes needs a directory as output"};
+      check_output_directory(*out);
+    } else if (to_video) {
       if (*meshes || *no_render) throw UsageError{*out + ": --meshes and --no-render need a directory as output"};
       const fs::path dir = fs::path(*out).has_parent_path() ? fs::path(*out).parent_path() : fs::path(".");
       if (!fs::is_directory(dir, ec)) throw UsageError{*out + ": the directory " + dir.string() + " does not exist"};
@@ -69,13 +150,22 @@ Runner add_animate(CLI::App& app) {
       Controls c;
       if (Status s = resolve_controls(w.rig, w.facs, e.request, &c); !s) throw UsageError{e.source + ": " + s.message};
     }
-    if (!to_video) {  // created only once the script and the scene are known to be good
+    std::unique_ptr<RigRecorder> rig;
+    if (to_rig) {
+      rig = std::make_unique<RigRecorder>();
+      std::string failure;
+      if (!rig->bake(w, timeline, &failure)) {
+        std::cerr << "physface: " << failure << "\n";
+        return 3;
+      }
+    }
+    if (!to_video && !to_rig) {  // created only once the script and the scene are known to be good
       fs::create_directories(*out, ec);
       if (ec || !fs::is_directory(*out)) throw UsageError{*out + ": cannot create the output directory"};
       if (access(out->c_str(), W_OK) != 0) throw UsageError{*out + ": the output directory is not writable"};
     }
     std::unique_ptr<FaceView> face;
-    if (!*no_render) face = std::make_unique<FaceView>(w, *view);
+    if (!*no_render && !to_rig) face = std::make_unique<FaceView>(w, *view);
     std::unique_ptr<VideoSink> video;
     if (to_video) {
       Status s;
@@ -95,6 +185,11 @@ Runner add_animate(CLI::App& app) {
     double sim_seconds = 0, draw_seconds = 0;
     auto write_frame = [&]() {
       const auto td = std::chrono::steady_clock::now();
+      if (rig) {
+        rig->add_frame(timeline, state.t, controls.jaw_deg, surface_positions(m, state));
+        ++frames;
+        return;
+      }
       char name[32];
       std::snprintf(name, sizeof name, "frame_%06d", frames);
       if (face) {
@@ -140,7 +235,9 @@ Runner add_animate(CLI::App& app) {
       }
       if (video)
         if (Status s = video->close(); !s) throw UsageError{s.message};
+      const std::string rig_line = rig ? rig->write(w, *out, *script) : "";
       const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (rig) std::cout << rig_line << "\n";
       std::cout << "animated " << timeline.duration << " s quasi-statically: " << frames << " frames at " << *fps
                 << " frames/s, each an equilibrium (" << iterations << " L-BFGS iterations), wrote "
                 << (video ? video->description() : *out) << std::fixed << std::setprecision(2) << "; wall " << wall
@@ -167,7 +264,9 @@ Runner add_animate(CLI::App& app) {
     }
     if (video)
       if (Status s = video->close(); !s) throw UsageError{s.message};
+    const std::string rig_line = rig ? rig->write(w, *out, *script) + " (dynamic frames lag the script's weights)" : "";
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (rig) std::cout << rig_line << "\n";
     std::cout << "animated " << timeline.duration << " s of simulated time in " << n_steps << " steps ("
               << std::fixed << std::setprecision(0) << n_steps / std::max(sim_seconds, 1e-9) << " steps/s), wrote "
               << frames << " frames to " << (video ? video->description() : *out) << std::setprecision(2)

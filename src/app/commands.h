@@ -46,6 +46,7 @@ Runner add_batch(CLI::App& app);
 Runner add_panel(CLI::App& app);
 Runner add_synth_video(CLI::App& app);
 Runner add_analyze(CLI::App& app);
+Runner add_export_rig(CLI::App& app);
 
 /// Loads a world or throws UsageError with the message.
 void load_world_or_throw(const SceneArgs& args, World* world);

@@ -50,7 +50,7 @@ int main(int argc, char** argv) {
   using namespace physface;
   CLI::App app{"physface: physically based facial animation (Terzopoulos & Waters 1990)"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "physface 0.1.0");
+  app.set_version_flag("--version", "physface " PHYSFACE_VERSION);
   std::vector<std::pair<CLI::App*, Runner>> commands;
   auto reg = [&](Runner (*add)(CLI::App&)) {
     auto all = [](CLI::App*) { return true; };
@@ -70,6 +70,7 @@ int main(int argc, char** argv) {
   reg(add_panel);
   reg(add_synth_video);
   reg(add_analyze);
+  reg(add_export_rig);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

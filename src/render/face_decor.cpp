@@ -207,8 +207,14 @@ Matrix3X skin_marking_colours(const Matrix3X& rest, const SkinMarkingIds& ids, c
   for (int side = 0; side < 2; ++side) {
     if (!valid(ids.brow_upper[side]) || !valid(ids.brow_lower[side])) continue;
     const auto band = outline(rest, ids.brow_upper[side], ids.brow_lower[side]);
+    // the contours' own vertices lie on the polygon, where the even-odd test goes either way by
+    // rounding (it did on one side only: a lopsided brow); they are painted below, by amount
+    std::vector<char> on_band(static_cast<std::size_t>(n), 0);
+    for (const auto* list : {&ids.brow_upper[side], &ids.brow_lower[side]})
+      for (Index id : *list) on_band[static_cast<std::size_t>(id)] = 1;
     for (Index v = 0; v < n; ++v)
-      if (inside(band, Eigen::Vector2d(rest(0, v), rest(1, v)))) colours.col(v) = brow;
+      if (!on_band[static_cast<std::size_t>(v)] && inside(band, Eigen::Vector2d(rest(0, v), rest(1, v))))
+        colours.col(v) = brow;
     // the hair thins toward the band's upper edge; the Gouraud blend carries it one triangle out
     paint_ids(ids.brow_upper[side], brow, 0.55);
     paint_ids(ids.brow_lower[side], brow, 0.85);
@@ -507,4 +513,51 @@ void build_decor_meshes(const FaceDecor& decor, SolidMesh* eyes, SolidMesh* teet
 }
 
 }  // namespace render_internal
+
+namespace {
+
+DecorPart to_part(const char* name, const render_internal::SolidMesh& mesh, bool on_jaw) {
+  DecorPart part;
+  part.name = name;
+  part.on_jaw = on_jaw;
+  const auto n = static_cast<Index>(mesh.positions.size());
+  part.positions.resize(3, n);
+  part.normals.resize(3, n);
+  part.colours.resize(3, n);
+  for (Index v = 0; v < n; ++v) {
+    const auto k = static_cast<std::size_t>(v);
+    part.positions.col(v) = mesh.positions[k].cast<Real>();
+    part.normals.col(v) = mesh.normals[k].cast<Real>().normalized();
+    part.colours.col(v) = mesh.colours[k].cast<Real>();
+  }
+  part.triangles.resize(3, static_cast<Index>(mesh.indices.size() / 3));
+  for (std::size_t i = 0; i < mesh.indices.size(); ++i)
+    part.triangles(static_cast<Index>(i % 3), static_cast<Index>(i / 3)) = static_cast<int>(mesh.indices[i]);
+  return part;
+}
+
+}  // namespace
+
+std::vector<DecorPart> decor_parts(const FaceDecor& decor) {
+  FaceDecor rest = decor;
+  rest.jaw_angle_deg = 0;
+  render_internal::SolidMesh eyes, upper, lower, cavity;
+  render_internal::build_decor_meshes(rest, &eyes, &upper, &cavity);  // upper: both rows at angle 0
+  std::vector<DecorPart> parts;
+  if (eyes.n_vertices()) parts.push_back(to_part("eyes", eyes, false));
+  if (decor.teeth) {
+    // the rows apart, so the lower one can hang on the jaw joint
+    upper.clear();
+    render_internal::append_teeth_row(rest.upper_teeth_arc, rest.tooth_height, rest.tooth_depth, +1.0,
+                                      Eigen::Matrix3d::Identity(), rest.jaw_pivot, &upper);
+    render_internal::append_teeth_row(rest.lower_teeth_arc, rest.tooth_height, rest.tooth_depth, -1.0,
+                                      Eigen::Matrix3d::Identity(), rest.jaw_pivot, &lower);
+    if (upper.n_vertices()) parts.push_back(to_part("upper_teeth", upper, false));
+    if (lower.n_vertices()) parts.push_back(to_part("lower_teeth", lower, true));
+  }
+  if (cavity.n_vertices()) parts.push_back(to_part("mouth_cavity", cavity, false));
+  return parts;
+}
+
 }  // namespace physface
+

@@ -536,6 +536,54 @@ TEST(FaceDecorFit, EyesAndTeethSitBehindTheOpeningsSymmetrically) {
   EXPECT_LT(decor.cavity_centre.z(), face().vertices(2, 78));
 }
 
+TEST(FaceDecorFit, SkinMarkingsAreMirrorSymmetric) {
+  // the brow band once painted a lopsided brow: contour vertices on the band's polygon fell inside
+  // it on one side only, by rounding
+  const Matrix3X& v = face().vertices;
+  const Matrix3X c = skin_marking_colours(v, mediapipe_skin_marking_ids(), Vec3(0.85, 0.64, 0.52));
+  int pairs = 0;
+  for (Index a = 0; a < v.cols(); ++a) {
+    const Vec3 mirror(-v(0, a), v(1, a), v(2, a));
+    Index b = 0;
+    (v.colwise() - mirror).colwise().squaredNorm().minCoeff(&b);
+    if ((v.col(b) - mirror).norm() > 1e-3) continue;
+    ++pairs;
+    EXPECT_LT((c.col(a) - c.col(b)).norm(), 1e-9) << "vertex " << a << " and its mirror " << b;
+  }
+  EXPECT_GT(pairs, 400);
+}
+
+TEST(FaceDecorFit, PartsForExportAreTheRenderersMeshesWithTheLowerRowOnTheJaw) {
+  Status status;
+  FaceDecor decor = make_face_decor(face().vertices, mediapipe_face_feature_ids(), &status);
+  ASSERT_TRUE(status.ok) << status.message;
+  decor.jaw_angle_deg = 10;  // the parts are always at angle 0
+  const std::vector<DecorPart> parts = decor_parts(decor);
+  ASSERT_EQ(parts.size(), 4u);
+  const char* names[] = {"eyes", "upper_teeth", "lower_teeth", "mouth_cavity"};
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    const DecorPart& p = parts[k];
+    EXPECT_EQ(p.name, names[k]);
+    EXPECT_EQ(p.on_jaw, p.name == "lower_teeth");
+    ASSERT_GT(p.positions.cols(), 0);
+    EXPECT_EQ(p.normals.cols(), p.positions.cols());
+    EXPECT_EQ(p.colours.cols(), p.positions.cols());
+    EXPECT_LT((p.normals.colwise().norm().array() - 1).abs().maxCoeff(), 1e-6);
+    EXPECT_GE(p.triangles.minCoeff(), 0);
+    EXPECT_LT(p.triangles.maxCoeff(), p.positions.cols());
+  }
+  // the eyes are two balls of the fitted radius about the fitted centres
+  const Matrix3X& eyes = parts[0].positions;
+  const Index half = eyes.cols() / 2;
+  EXPECT_NEAR((eyes.leftCols(half).colwise() - decor.eye_centre[0]).colwise().norm().maxCoeff(), decor.eye_radius, 1e-5);
+  EXPECT_NEAR((eyes.rightCols(half).colwise() - decor.eye_centre[1]).colwise().norm().maxCoeff(), decor.eye_radius, 1e-5);
+  // the lower row at rest: its biting edge on the lower arc, below the upper row's
+  EXPECT_LT(parts[2].positions.row(1).minCoeff(), parts[1].positions.row(1).minCoeff());
+  EXPECT_NEAR(parts[2].positions.row(1).maxCoeff(),
+              std::max_element(decor.lower_teeth_arc.begin(), decor.lower_teeth_arc.end(),
+                               [](const Vec3& a, const Vec3& b) { return a.y() < b.y(); })->y(), 1e-5);
+}
+
 TEST(FaceDecorFit, RejectsOutOfRangeIds) {
   FaceFeatureIds ids = mediapipe_face_feature_ids();
   ids.left_eye_ring[3] = 999;

@@ -86,4 +86,16 @@ Matrix3X skin_marking_colours(const Matrix3X& rest_surface_vertices, const SkinM
 FaceDecor make_face_decor(const Matrix3X& rest_surface_vertices, const FaceFeatureIds& ids,
                           Status* status = nullptr);
 
+/// One rigid part of the decor as a plain triangle mesh, the geometry the renderer draws (for
+/// export: `export-rig` writes them beside the skin).
+struct DecorPart {
+  std::string name;                      // "eyes", "upper_teeth", "lower_teeth" or "mouth_cavity"
+  Matrix3X positions, normals, colours;  // 3 x n; unit normals; linear RGB 0..1
+  Matrix3Xi triangles;                   // 3 x m, counter-clockwise seen from outside
+  bool on_jaw = false;                   // turns about jaw_pivot / jaw_axis (drawn here at angle 0)
+};
+
+/// The enabled parts of `decor` at jaw angle 0, in the order above.
+std::vector<DecorPart> decor_parts(const FaceDecor& decor);
+
 }  // namespace physface
