@@ -1,8 +1,10 @@
 #pragma once
 // glTF 2.0 binary (.glb) out: triangle meshes with vertex colours and morph targets, a node tree,
-// and animations of morph weights and node rotations (issue 24's rig). Written with nlohmann-json
-// rather than assimp's glTF2 exporter, which in Debian 12's assimp 5.2 writes no morph-weight
-// animation, no named targets in a form three.js reads and no extras.
+// and animations of morph weights and node rotations (issue 24's rig). Written with nlohmann-json:
+// Debian 12's assimp 5.2.4 glTF2 exporter, tried on a mesh with one target, writes the target but
+// not its name (no targetNames, so three.js and Blender see "0", "1", ...), no mesh weights, adds
+// the FB_ngon_encoding extension, and we found no way through it to write extras or morph-weight
+// animation tracks.
 #include <string>
 #include <vector>
 
