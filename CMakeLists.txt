@@ -12,6 +12,8 @@ option(PHYSFACE_NATIVE "Tune for this machine's CPU (-march=native); off keeps t
 option(PHYSFACE_BUILD_TESTS "Build the GoogleTest suite" ON)
 
 add_compile_options(-Wall -Wextra)
+# the libraries link into the Python module (a shared object) as well as the executable
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 # no errno from sqrt and no trapping floating point: lets g++ vectorise the force loops
 add_compile_options(-fno-math-errno -fno-trapping-math)
 if(PHYSFACE_NATIVE)
@@ -74,13 +76,18 @@ add_library(physface_session STATIC src/app/session.cpp)
 target_include_directories(physface_session PUBLIC include PRIVATE src)
 target_link_libraries(physface_session PUBLIC physface_core physface_io)
 
+# view: drawing a simulated state (FaceView), shared by the executable and the Python module
+add_library(physface_view STATIC src/app/face_view.cpp)
+target_include_directories(physface_view PUBLIC include src)
+target_link_libraries(physface_view PUBLIC physface_session physface_render)
+
 # the application
 file(GLOB_RECURSE APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
-list(REMOVE_ITEM APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/app/session.cpp)
+list(REMOVE_ITEM APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/app/session.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/app/face_view.cpp)
 add_executable(physface ${APP_SOURCES})
 target_include_directories(physface PRIVATE src)
 target_compile_definitions(physface PRIVATE PHYSFACE_VERSION="${PROJECT_VERSION}")
-target_link_libraries(physface PRIVATE physface_session physface_core physface_io physface_render physface_analysis
+target_link_libraries(physface PRIVATE physface_view physface_session physface_core physface_io physface_render physface_analysis
   CLI11::CLI11 nlohmann_json::nlohmann_json PkgConfig::TOMLPP benchmark::benchmark ${OpenCV_LIBS})
 
 # bench/: the baselines `physface bench` measures against (plain reference RK2, float vs double
@@ -100,6 +107,24 @@ else()
   message(STATUS "physface bench: Bullet not found (Debian: libbullet-dev), the btSoftBody baseline is skipped")
 endif()
 target_link_libraries(physface PRIVATE physface_bench_baselines)
+
+# the Python module, `import physface` (pybind11; Debian's pybind11-dev, python3-dev, python3-numpy),
+# built into build/python against Debian's interpreter, the one python3-numpy is installed for
+option(PHYSFACE_PYTHON "Build the Python module into build/python" ON)
+if(PHYSFACE_PYTHON)
+  if(NOT DEFINED Python_EXECUTABLE AND EXISTS /usr/bin/python3)
+    set(Python_EXECUTABLE /usr/bin/python3)
+  endif()
+  set(PYBIND11_FINDPYTHON ON)
+  find_package(pybind11 2.6 CONFIG REQUIRED)
+  pybind11_add_module(physface_python MODULE NO_EXTRAS src/python/physface_module.cpp)  # no LTO: a warning-free build
+  set_target_properties(physface_python PROPERTIES CXX_VISIBILITY_PRESET hidden)
+  set_target_properties(physface_python PROPERTIES OUTPUT_NAME physface
+                        LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
+  target_include_directories(physface_python PRIVATE src)
+  target_compile_definitions(physface_python PRIVATE PHYSFACE_VERSION="${PROJECT_VERSION}")
+  target_link_libraries(physface_python PRIVATE physface_view physface_session physface_core physface_io physface_render)
+endif()
 
 if(PHYSFACE_BUILD_TESTS)
   enable_testing()

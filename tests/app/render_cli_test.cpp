@@ -165,7 +165,7 @@ TEST(AnimateCli, WritesAFrameEveryNStepsAndMeshesWithoutGl) {
   // an unknown video format is refused, not made into a directory of frames; the case of .MP4 does not matter
   const Out gif = sh("animate --script " + d + "/s.toml -o " + d + "/clip.gif");
   EXPECT_EQ(gif.code, 2) << gif.output;
-  EXPECT_NE(gif.output.find("'.gif' is not a video format"), std::string::npos) << gif.output;
+  EXPECT_NE(gif.output.find("'.gif' is not a format animate writes"), std::string::npos) << gif.output;
   EXPECT_FALSE(fs::exists(d + "/clip.gif"));
   const Out upper = sh("animate --script " + d + "/s.toml --size 64x64 -o " + d + "/clip.MP4");
   EXPECT_EQ(upper.code, 0) << upper.output;

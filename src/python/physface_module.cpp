@@ -1,0 +1,381 @@
+// `import physface`: the solver, the FACS controller and the renderer from Python (pybind11).
+// Arrays cross without copies where the layouts agree: a 3 x N column-major Eigen matrix is an
+// (N, 3) row-major array, and an Image's bytes are an (H, W, 3) array; the buffers are handed to
+// numpy with a capsule that frees them. The GIL is released during solves, steps and renders.
+#include <pybind11/numpy.h>
+#include <pybind11/pybind11.h>
+#include <pybind11/stl.h>
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <mutex>
+#include <stdexcept>
+
+#include "app/face_view.h"
+#include "physface/app/session.h"
+#include "physface/sim/forces.h"
+
+#ifndef PHYSFACE_VERSION
+#define PHYSFACE_VERSION "unknown"
+#endif
+
+namespace py = pybind11;
+
+namespace physface::python {
+
+// bad input: the CLI's exit 2, with its message
+struct InputError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+// a solve that did not converge, diverged or inverted an element: the CLI's exit 3
+struct SolveError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+namespace {
+
+py::array_t<double> positions_array(Matrix3X&& m) {
+  auto* owner = new Matrix3X(std::move(m));
+  py::capsule free_it(owner, [](void* p) { delete static_cast<Matrix3X*>(p); });
+  const auto n = static_cast<py::ssize_t>(owner->cols());
+  return py::array_t<double>({n, py::ssize_t{3}}, {py::ssize_t{3 * sizeof(double)}, py::ssize_t{sizeof(double)}},
+                             owner->data(), free_it);
+}
+
+py::array_t<std::uint8_t> image_array(Image&& image) {
+  auto* owner = new Image(std::move(image));
+  py::capsule free_it(owner, [](void* p) { delete static_cast<Image*>(p); });
+  const py::ssize_t h = owner->height, w = owner->width;
+  return py::array_t<std::uint8_t>({h, w, py::ssize_t{3}}, {w * 3, py::ssize_t{3}, py::ssize_t{1}}, owner->rgb.data(), free_it);
+}
+
+// an (N, 3) float64 array as a 3 x N matrix, without a copy when it is C-contiguous float64
+using PositionsIn = py::array_t<double, py::array::c_style | py::array::forcecast>;
+Eigen::Map<const Matrix3X> positions_view(const PositionsIn& a, const char* what) {
+  if (a.ndim() != 2 || a.shape(1) != 3)
+    throw InputError(std::string(what) + ": expected an (N, 3) array of positions");
+  return {a.data(), 3, static_cast<Index>(a.shape(0))};
+}
+
+std::string number(double v) {
+  char text[40];
+  std::snprintf(text, sizeof text, "%.17g", v);
+  return text;
+}
+
+}  // namespace
+
+/// What a controls() call resolved: the request as the CLI would have it, and its contractions.
+struct PyControls {
+  ControlRequest request;
+  Controls resolved;
+};
+
+class Face {
+ public:
+  Face(const std::string& scene, const std::vector<std::string>& overrides) {
+    if (Status s = load_world(scene, overrides, &world_); !s) throw InputError(s.message);
+    state_ = make_rest_state(world_.model);
+    scratch_ = make_scratch(world_.model);
+    current_.resolved.contraction.assign(static_cast<std::size_t>(world_.rig.n_muscles()), 0.0);
+  }
+
+  PyControls controls(const py::object& expression, const py::object& au, const py::object& muscles,
+                      const py::object& jaw) const {
+    // every value goes through the CLI's parsers, so range errors read as they do there
+    PyControls c;
+    auto add_expression = [&](const std::string& text) {
+      ControlRequest::Expr x;
+      if (Status s = parse_expression_arg(text, &x); !s) throw InputError(s.message);
+      c.request.expressions.push_back(x);
+    };
+    if (py::isinstance<py::str>(expression)) {
+      add_expression(expression.cast<std::string>());
+    } else if (py::isinstance<py::dict>(expression)) {
+      for (auto [k, v] : expression.cast<py::dict>()) add_expression(py::str(k).cast<std::string>() + ":" + number(v.cast<double>()));
+    } else if (!expression.is_none()) {
+      for (auto item : expression) add_expression(py::str(item).cast<std::string>());
+    }
+    auto add_au = [&](const std::string& text) {
+      ControlRequest::Au a;
+      if (Status s = parse_au_arg(text, &a); !s) throw InputError(s.message);
+      c.request.aus.push_back(a);
+    };
+    if (py::isinstance<py::dict>(au)) {
+      for (auto [k, v] : au.cast<py::dict>()) add_au(py::str(k).cast<std::string>() + ":" + number(v.cast<double>()));
+    } else if (py::isinstance<py::int_>(au) || py::isinstance<py::str>(au)) {
+      add_au(py::str(au).cast<std::string>());
+    } else if (!au.is_none()) {
+      for (auto item : au) add_au(py::str(item).cast<std::string>());
+    }
+    if (!muscles.is_none()) {
+      if (!py::isinstance<py::dict>(muscles)) throw InputError("muscles: expected a dict of name -> contraction");
+      for (auto [k, v] : muscles.cast<py::dict>()) {
+        ControlRequest::Muscle m;
+        const std::string text = py::str(k).cast<std::string>() + "=" + number(v.cast<double>());
+        if (Status s = parse_muscle_arg(text, &m); !s) throw InputError(s.message);
+        c.request.muscles.push_back(m);
+      }
+    }
+    if (!jaw.is_none()) {
+      const double deg = jaw.cast<double>();
+      if (!std::isfinite(deg)) throw InputError("--jaw: '" + number(deg) + "' is not a finite number of degrees");
+      c.request.jaw_deg = deg;
+    }
+    if (Status s = resolve_controls(world_.rig, world_.facs, c.request, &c.resolved); !s) throw InputError(s.message);
+    return c;
+  }
+
+  // settles from rest under `c` with `solver` (static | newton | dynamic, or the scene's)
+  SettleResult settle_checked(const PyControls& c, const std::string& solver) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const EquilibriumSolver saved = world_.scene.equilibrium.solver;
+    if (solver == "static") world_.scene.equilibrium.solver = EquilibriumSolver::lbfgs;
+    else if (solver == "newton") world_.scene.equilibrium.solver = EquilibriumSolver::newton;
+    else if (solver == "dynamic") world_.scene.equilibrium.solver = EquilibriumSolver::dynamic;
+    else if (!solver.empty()) throw InputError("--solver '" + solver + "': expected static, newton or dynamic");
+    SettleResult r;
+    Status s;
+    {
+      py::gil_scoped_release release;
+      s = settle(world_, c.request, &r);
+    }
+    world_.scene.equilibrium.solver = saved;
+    if (!s) throw InputError(s.message);
+    if (!r.summary.usable()) throw SolveError(r.summary.message);
+    if (Index bad = first_inverted_element(world_.model, r.state); bad >= 0)
+      throw SolveError(describe_element(world_.model, bad) + " is inverted at equilibrium");
+    return r;
+  }
+
+  py::array_t<double> equilibrium(const PyControls& c, const std::string& solver) {
+    SettleResult r = settle_checked(c, solver);
+    return positions_array(surface_positions(world_.model, r.state));
+  }
+
+  py::array_t<std::uint8_t> render(const PyControls& c, const std::string& view, const std::string& size, int supersample,
+                                   const std::string& solver) {
+    SettleResult r = settle_checked(c, solver);
+    return draw_state(r.state, r.controls, view, size, supersample);
+  }
+
+  py::array_t<std::uint8_t> draw(const std::string& view, const std::string& size, int supersample) {
+    return draw_state(state_, current_.resolved, view, size, supersample);
+  }
+
+  void set_controls(const PyControls& c) {
+    current_ = c;
+    apply_controls(world_.model, world_.rig, current_.resolved, state_);
+  }
+
+  void step(long n) {
+    if (n < 0 || n > 100'000'000) throw InputError("step: n must lie in 0..100000000");
+    const SimOptions& opt = world_.scene.sim;
+    WatchdogReport report;
+    {
+      py::gil_scoped_release release;
+      std::lock_guard<std::mutex> lock(mutex_);
+      apply_controls(world_.model, world_.rig, current_.resolved, state_);
+      for (long k = 0; k < n; ++k) {
+        physface::step(world_.model, opt, state_, scratch_);
+        // the watchdog every 100 steps and at the end, as the settle loop checks it
+        if ((k + 1) % 100 == 0 || k + 1 == n) {
+          report = check_state(world_.model, opt, world_.scene.watchdog, state_);
+          if (!report.ok) break;
+        }
+      }
+    }
+    if (!report.ok && n > 0) {
+      const std::string message = watchdog_message(world_.model, opt, state_, report);
+      reset();
+      throw SolveError(message + " (the state was reset to rest)");
+    }
+  }
+
+  void reset() {
+    state_ = make_rest_state(world_.model);
+    apply_controls(world_.model, world_.rig, current_.resolved, state_);
+  }
+
+  py::dict state() const {
+    py::dict d;
+    d["t"] = state_.t;
+    d["steps"] = state_.steps;
+    d["positions"] = positions_array(Matrix3X(state_.x));
+    d["velocities"] = positions_array(Matrix3X(state_.v));
+    d["surface"] = positions_array(surface_positions(world_.model, state_));
+    return d;
+  }
+
+  py::list muscles() const {
+    py::list out;
+    const MuscleRig& rig = world_.rig;
+    for (Index k = 0; k < rig.n_muscles(); ++k) {
+      py::dict m;
+      m["name"] = rig.names[static_cast<std::size_t>(k)];
+      m["type"] = muscle_type_name(rig.types[static_cast<std::size_t>(k)]);
+      m["drive_nodes"] = rig.num[static_cast<std::size_t>(k)];
+      out.append(m);
+    }
+    return out;
+  }
+
+  py::list action_units() const {
+    py::list out;
+    for (const auto& au : world_.facs.aus) {
+      py::dict d, weights;
+      for (const auto& mw : au.muscles) weights[py::str(world_.rig.names[static_cast<std::size_t>(mw.muscle)])] = mw.weight;
+      d["id"] = au.id;
+      d["name"] = au.name;
+      d["muscles"] = weights;
+      d["jaw_deg"] = au.jaw_deg;
+      out.append(d);
+    }
+    return out;
+  }
+
+  py::list expressions() const {
+    py::list out;
+    for (const auto& e : world_.facs.expressions) {
+      py::dict d, aus;
+      for (const auto& a : e.aus) aus[py::int_(a.au)] = a.intensity;
+      d["name"] = e.name;
+      d["prototype"] = e.prototype;
+      d["aus"] = aus;
+      out.append(d);
+    }
+    return out;
+  }
+
+  py::array_t<int> triangles() const {
+    auto* owner = new Matrix3Xi(world_.model.surface.triangles);
+    py::capsule free_it(owner, [](void* p) { delete static_cast<Matrix3Xi*>(p); });
+    return py::array_t<int>({static_cast<py::ssize_t>(owner->cols()), py::ssize_t{3}},
+                            {py::ssize_t{3 * sizeof(int)}, py::ssize_t{sizeof(int)}}, owner->data(), free_it);
+  }
+
+  Index n_vertices() const { return world_.model.n_surface; }
+  const std::string& name() const { return world_.scene.name; }
+
+ private:
+  py::array_t<std::uint8_t> draw_state(const SimState& state, const Controls& controls, const std::string& view,
+                                       const std::string& size, int supersample) {
+    Image image;
+    Status s;
+    {
+      py::gil_scoped_release release;
+      std::lock_guard<std::mutex> lock(mutex_);
+      try {
+        // one FaceView (one GL context) per Face, made again only when the size or sampling changes
+        if (!view_ || view_size_ != size || view_supersample_ != supersample) {
+          view_.reset();
+          view_ = std::make_unique<FaceView>(world_, ViewArgs{view, size, supersample, "none"});
+          view_size_ = size;
+          view_supersample_ = supersample;
+        } else if (Status v = view_->set_view(view); !v) {
+          s = v;
+        }
+      } catch (const UsageError& e) {
+        s = Status::error(e.message);
+      }
+      if (s) s = view_->draw(state, controls, &image);
+    }
+    if (!s) throw InputError(s.message);
+    return image_array(std::move(image));
+  }
+
+  World world_;
+  SimState state_;
+  SimScratch scratch_;
+  PyControls current_;
+  std::unique_ptr<FaceView> view_;
+  std::string view_size_;
+  int view_supersample_ = 0;
+  std::mutex mutex_;
+};
+
+py::dict compare(const PositionsIn& a, const PositionsIn& b) {
+  const auto x = positions_view(a, "compare: a"), y = positions_view(b, "compare: b");
+  if (x.cols() != y.cols())
+    throw InputError("compare: a has " + std::to_string(x.cols()) + " vertices but b has " + std::to_string(y.cols()));
+  if (x.cols() == 0) throw InputError("compare: the arrays have no vertices");
+  const Eigen::RowVectorXd d = (x - y).colwise().norm();
+  Index worst = 0;
+  const double max = d.maxCoeff(&worst);
+  py::dict out;
+  out["max"] = max;
+  out["rms"] = std::sqrt(d.squaredNorm() / static_cast<double>(d.size()));
+  out["worst_vertex"] = worst;
+  return out;
+}
+
+}  // namespace physface::python
+
+PYBIND11_MODULE(physface, m) {
+  using namespace physface::python;
+  m.doc() =
+      "physface: physically based facial animation (Terzopoulos & Waters 1990) from Python.\n\n"
+      "    face = physface.load_scene()                      # the default face\n"
+      "    c = face.controls(expression='happiness', au={12: 0.5}, jaw=4)\n"
+      "    x = face.equilibrium(c)                           # (N, 3) float64, centimetres\n"
+      "    img = face.render(c, view='oblique', size='256x256')  # (H, W, 3) uint8\n\n"
+      "Bad input raises physface.InputError (a ValueError) with the command line's message; a\n"
+      "solve that does not converge raises physface.SolveError.";
+  m.attr("__version__") = PHYSFACE_VERSION;
+  py::register_exception<InputError>(m, "InputError", PyExc_ValueError);
+  py::register_exception<SolveError>(m, "SolveError", PyExc_RuntimeError);
+
+  py::class_<PyControls>(m, "Controls", "Resolved controls: each muscle's contraction and the jaw angle.")
+      .def_property_readonly(
+          "contractions",
+          [](const PyControls& c) { return py::array_t<double>(static_cast<py::ssize_t>(c.resolved.contraction.size()), c.resolved.contraction.data()); },
+          "per muscle (in face.muscles() order), 0..1")
+      .def_property_readonly("jaw", [](const PyControls& c) { return c.resolved.jaw_deg; }, "jaw rotation, degrees")
+      .def("__repr__", [](const PyControls& c) {
+        int active = 0;
+        for (double v : c.resolved.contraction) active += v > 0;
+        return "<physface.Controls: " + std::to_string(active) + " muscles contracted, jaw " + std::to_string(c.resolved.jaw_deg) + " deg>";
+      });
+
+  py::class_<Face>(m, "Face", "A loaded scene: the built lattice, its muscles and FACS table, and a simulation state.")
+      .def_property_readonly("name", &Face::name, "the scene's name")
+      .def_property_readonly("n_vertices", &Face::n_vertices, "vertices of the epidermis (rows of equilibrium())")
+      .def_property_readonly("triangles", &Face::triangles, "(M, 3) int32 vertex ids of the epidermis, counter-clockwise")
+      .def("controls", &Face::controls, py::arg("expression") = py::none(), py::arg("au") = py::none(),
+           py::arg("muscles") = py::none(), py::arg("jaw") = py::none(),
+           "Resolve controls as the command line does. expression: 'happiness', 'happiness:1.5', a list of those\n"
+           "or a dict name -> emphasis; au: 12, a list, or a dict id -> intensity; muscles: a dict name ->\n"
+           "contraction 0..1; jaw: degrees. Contributions sum and saturate. Raises InputError.")
+      .def("equilibrium", &Face::equilibrium, py::arg("controls"), py::arg("solver") = "",
+           "Settle from rest under the controls and return the epidermis as an (N, 3) float64 array (cm), in\n"
+           "the scene mesh's vertex order. solver: 'static' (L-BFGS + Newton), 'newton', 'dynamic' (the\n"
+           "paper's RK2 relaxation), or '' for the scene's. Raises SolveError when it does not settle.")
+      .def("render", &Face::render, py::arg("controls"), py::arg("view") = "frontal", py::arg("size") = "512x512",
+           py::arg("supersample") = 2, py::arg("solver") = "",
+           "Settle like equilibrium() and draw the Gouraud-shaded still: an (H, W, 3) uint8 RGB array, the same\n"
+           "pixels `physface render` writes. view: frontal | oblique | 'AZ,EL'; size: 'WxH'.")
+      .def("set_controls", &Face::set_controls, py::arg("controls"), "Drive the simulation state with these controls (for step()).")
+      .def("step", &Face::step, py::arg("n") = 1,
+           "Advance the state n time steps of the scene's integrator under the current controls. Raises\n"
+           "SolveError (and resets the state) when the watchdog stops a diverging run.")
+      .def("reset", &Face::reset, "Back to the rest state (the current controls stay).")
+      .def_property_readonly("state", &Face::state,
+                             "dict: t, steps, positions and velocities of every node (n_nodes, 3), surface (N, 3)")
+      .def("draw", &Face::draw, py::arg("view") = "frontal", py::arg("size") = "512x512", py::arg("supersample") = 2,
+           "Draw the current state (after step()) as an (H, W, 3) uint8 array.")
+      .def("muscles", &Face::muscles, "list of dicts: name, type, drive_nodes")
+      .def("action_units", &Face::action_units, "list of dicts: id, name, muscles (name -> weight), jaw_deg")
+      .def("expressions", &Face::expressions, "list of dicts: name, prototype, aus (id -> intensity)");
+
+  m.def(
+      "load_scene",
+      [](const py::object& path, const std::vector<std::string>& overrides) {
+        return std::make_unique<Face>(path.is_none() ? std::string("face") : py::str(path).cast<std::string>(), overrides);
+      },
+      py::arg("path") = py::none(), py::arg("overrides") = std::vector<std::string>{},
+      "Load a scene: None for the default face, a built-in name (face, patch, lattice) or a scene .toml path.\n"
+      "overrides: 'section.key=value' strings, as --set. Raises InputError naming the file and field.");
+  m.def("compare", &compare, py::arg("a"), py::arg("b"),
+        "Vertex distances between two (N, 3) position arrays: dict max, rms, worst_vertex.");
+}
