@@ -124,6 +124,8 @@ if(PHYSFACE_PYTHON)
   target_include_directories(physface_python PRIVATE src)
   target_compile_definitions(physface_python PRIVATE PHYSFACE_VERSION="${PROJECT_VERSION}")
   target_link_libraries(physface_python PRIVATE physface_view physface_session physface_core physface_io physface_render)
+  # the interpreter the module is for, read by scripts/python
+  file(WRITE ${CMAKE_BINARY_DIR}/python/INTERPRETER "${Python_EXECUTABLE}\n")
 endif()
 
 if(PHYSFACE_BUILD_TESTS)

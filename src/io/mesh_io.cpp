@@ -94,10 +94,11 @@ Status write_mesh(const std::string& path, const Matrix3X& vertices, const Matri
   };
   if (ext == ".obj") {
     // assimp 5.2's OBJ exporter renumbers vertices in first-use order, which would break landmark
-    // ids; OBJ is simple enough to write directly in the mesh's own order
+    // ids; OBJ is simple enough to write directly in the mesh's own order, with 17 significant
+    // digits so a written equilibrium reads back as the same doubles (regression comparisons)
     {
       std::ofstream out(tmp);
-      out << "# written by physface\n" << std::setprecision(9);
+      out << "# written by physface\n" << std::setprecision(17);
       for (Index v = 0; v < vertices.cols(); ++v)
         out << "v " << vertices(0, v) << " " << vertices(1, v) << " " << vertices(2, v) << "\n";
       for (Index t = 0; t < triangles.cols(); ++t)

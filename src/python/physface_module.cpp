@@ -14,6 +14,7 @@
 
 #include "app/face_view.h"
 #include "physface/app/session.h"
+#include "physface/io/image_io.h"
 #include "physface/sim/forces.h"
 
 #ifndef PHYSFACE_VERSION
@@ -310,6 +311,21 @@ py::dict compare(const PositionsIn& a, const PositionsIn& b) {
   return out;
 }
 
+py::array_t<std::uint8_t> read_png_array(const std::string& path) {
+  Image image;
+  if (Status s = read_png(path, &image); !s) throw InputError(s.message);
+  return image_array(std::move(image));
+}
+
+void write_png_array(const std::string& path, const py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>& a) {
+  if (a.ndim() != 3 || a.shape(2) != 3) throw InputError("write_png: expected an (H, W, 3) uint8 array");
+  Image image;
+  image.height = static_cast<int>(a.shape(0));
+  image.width = static_cast<int>(a.shape(1));
+  image.rgb.assign(a.data(), a.data() + a.size());
+  if (Status s = write_png(path, image); !s) throw InputError(s.message);
+}
+
 }  // namespace physface::python
 
 PYBIND11_MODULE(physface, m) {
@@ -376,6 +392,9 @@ PYBIND11_MODULE(physface, m) {
       py::arg("path") = py::none(), py::arg("overrides") = std::vector<std::string>{},
       "Load a scene: None for the default face, a built-in name (face, patch, lattice) or a scene .toml path.\n"
       "overrides: 'section.key=value' strings, as --set. Raises InputError naming the file and field.");
+  m.def("read_png", &read_png_array, py::arg("path"), "An 8-bit PNG as an (H, W, 3) uint8 RGB array.");
+  m.def("write_png", &write_png_array, py::arg("path"), py::arg("image"),
+        "Write an (H, W, 3) uint8 RGB array as PNG (through a temporary file: all or nothing).");
   m.def("compare", &compare, py::arg("a"), py::arg("b"),
         "Vertex distances between two (N, 3) position arrays: dict max, rms, worst_vertex.");
 }

@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "physface/io/mesh_io.h"
 
@@ -51,6 +52,32 @@ TEST_P(RoundTrip, WritesAndReadsBackTheSameVerticesInOrder) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Formats, RoundTrip, ::testing::Values(".obj", ".ply"));
+
+TEST(WriteMesh, ObjKeepsEveryDoubleExactly) {
+  // the text of an equilibrium written as OBJ holds the same doubles (17 significant digits), so
+  // another tool, or the Python API's check against the command line (1e-12), reads them exactly;
+  // read_mesh itself rounds positions to float on purpose (as every importer stores them)
+  TriMesh mesh;
+  std::vector<std::string> warnings;
+  ASSERT_TRUE(read_mesh(std::string(PHYSFACE_ASSET_DIR) + "/faces/mediapipe_canonical_face_model_open.obj", &mesh, warnings).ok);
+  Matrix3X x = mesh.vertices * (std::acos(-1.0) / 3);
+  x.row(0).array() += 1e-13;
+  const std::string out = tmp_path("exact.obj");
+  ASSERT_TRUE(write_mesh(out, x, mesh.triangles).ok);
+  std::ifstream in(out);
+  std::string line;
+  Index v = 0;
+  while (std::getline(in, line)) {
+    if (line.rfind("v ", 0) != 0) continue;
+    std::istringstream s(line.substr(2));
+    Vec3 p;
+    s >> p.x() >> p.y() >> p.z();
+    ASSERT_LT(v, x.cols());
+    EXPECT_EQ(p, Vec3(x.col(v))) << "vertex " << v << ": " << line;
+    ++v;
+  }
+  EXPECT_EQ(v, x.cols());
+}
 
 TEST(ReadMesh, MissingFileNamesThePath) {
   TriMesh m;
