@@ -76,14 +76,21 @@ add_library(physface_session STATIC src/app/session.cpp)
 target_include_directories(physface_session PUBLIC include PRIVATE src)
 target_link_libraries(physface_session PUBLIC physface_core physface_io)
 
-# view: drawing a simulated state (FaceView), shared by the executable and the Python module
-add_library(physface_view STATIC src/app/face_view.cpp)
+# what the executable and the Python module share: drawing a simulated state (FaceView), output
+# files, and the analysis pipeline with its model glue
+set(SHARED_APP_SOURCES src/app/face_view.cpp src/app/output_files.cpp src/app/analysis_pipeline.cpp
+    src/app/analysis_model.cpp src/app/analysis_io.cpp src/app/face_init.cpp)
+add_library(physface_view STATIC ${SHARED_APP_SOURCES})
 target_include_directories(physface_view PUBLIC include src)
-target_link_libraries(physface_view PUBLIC physface_session physface_render)
+target_link_libraries(physface_view PUBLIC physface_session physface_render physface_analysis physface_io
+  PRIVATE nlohmann_json::nlohmann_json ${OpenCV_LIBS})
 
 # the application
 file(GLOB_RECURSE APP_SOURCES CONFIGURE_DEPENDS src/app/*.cpp)
-list(REMOVE_ITEM APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/app/session.cpp ${CMAKE_CURRENT_SOURCE_DIR}/src/app/face_view.cpp)
+list(REMOVE_ITEM APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/src/app/session.cpp)
+foreach(shared ${SHARED_APP_SOURCES})
+  list(REMOVE_ITEM APP_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/${shared})
+endforeach()
 add_executable(physface ${APP_SOURCES})
 target_include_directories(physface PRIVATE src)
 target_compile_definitions(physface PRIVATE PHYSFACE_VERSION="${PROJECT_VERSION}")
@@ -123,7 +130,8 @@ if(PHYSFACE_PYTHON)
                         LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/python)
   target_include_directories(physface_python PRIVATE src)
   target_compile_definitions(physface_python PRIVATE PHYSFACE_VERSION="${PROJECT_VERSION}")
-  target_link_libraries(physface_python PRIVATE physface_view physface_session physface_core physface_io physface_render)
+  target_link_libraries(physface_python PRIVATE physface_view physface_session physface_core physface_io physface_render
+    physface_analysis ${OpenCV_LIBS})
   # the interpreter the module is for, read by scripts/python
   file(WRITE ${CMAKE_BINARY_DIR}/python/INTERPRETER "${Python_EXECUTABLE}\n")
 endif()

@@ -18,7 +18,7 @@ gtest_discover_tests(physface_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 600)
 
 # the Python API (tests/python, unittest): one CTest case per TestCase class
 if(TARGET physface_python)
-  foreach(case Equilibrium Render BadInput Stepping Memory Example)
+  foreach(case Equilibrium Render BadInput Stepping Memory Analyze Example)
     add_test(NAME Python.${case} COMMAND ${Python_EXECUTABLE} -m unittest -v test_physface.${case}Test
              WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/python)
     set_tests_properties(Python.${case} PROPERTIES TIMEOUT 600 ENVIRONMENT

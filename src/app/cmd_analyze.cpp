@@ -26,6 +26,7 @@
 
 #include "app/analysis_io.h"
 #include "app/analysis_model.h"
+#include "app/analysis_pipeline.h"
 #include "app/commands.h"
 #include "app/face_init.h"
 #include "app/face_view.h"
@@ -422,34 +423,6 @@ Runner add_synth_video(CLI::App& app) {
 
 // ================================================================ analyze
 
-namespace {
-
-// The landmark contours as the snakes refined them: each landmark moves with the snake at its
-// arc-length fraction along the prior (the snake nodes are anchored at equal fractions of it).
-std::vector<FeatureContour> refined_landmarks(const std::vector<FeatureContour>& priors, const std::vector<FeatureContour>& snakes) {
-  std::vector<FeatureContour> out = priors;
-  for (FeatureContour& c : out) {
-    const auto it = std::find_if(snakes.begin(), snakes.end(), [&](const FeatureContour& s) { return s.name == c.name; });
-    if (it == snakes.end()) continue;
-    const Matrix2X& nodes = it->points;
-    const Index m = c.points.cols(), n = nodes.cols();
-    const Index segs = c.closed ? m : m - 1;
-    std::vector<Real> cum(static_cast<std::size_t>(segs) + 1, 0.0);
-    for (Index i = 0; i < segs; ++i) cum[i + 1] = cum[i] + (c.points.col((i + 1) % m) - c.points.col(i)).norm();
-    if (!(cum.back() > 0) || n < 2) continue;
-    for (Index v = 0; v < m; ++v) {
-      const Real u = cum[v] / cum.back();                       // the vertex's fraction along the prior
-      const Real at = u * static_cast<Real>(c.closed ? n : n - 1);  // ... in snake node steps
-      const Index i0 = std::min<Index>(static_cast<Index>(std::floor(at)), c.closed ? n - 1 : n - 2);
-      const Real f = at - static_cast<Real>(i0);
-      c.points.col(v) = (1 - f) * nodes.col(i0) + f * nodes.col((i0 + 1) % n);
-    }
-  }
-  return out;
-}
-
-}  // namespace
-
 Runner add_analyze(CLI::App& app) {
   auto* sub = app.add_subcommand("analyze",
                                  "track facial features with snakes, estimate muscle contractions, animate the model (Fig. 7)");
@@ -550,118 +523,38 @@ Runner add_analyze(CLI::App& app) {
       if (Status s = validate_contours(initial, width, height); !s)
         throw UsageError{(a->contours.empty() ? std::string("--draw") : a->contours) + ": " + s.message};
     StagedDirectory out(a->out);
-    // the model: world, make-up, view, the response to every muscle (cached when asked)
+    // the model: world, make-up, then the pipeline framed on frame 0 with its feature response
     World w;
     Makeup mk;
     load_face_world(a->scene, &w, &mk);
-    if (!known_camera) {
-      cam.view = default_analysis_view(w, width, height);
-      cam.head_centre = head_centre(w, cam.view);
-      cam.scene = w.scene.name;
-    }
-    if (known_camera && cam.scene != w.scene.name)
-      throw UsageError{camera_path + ": made for scene '" + cam.scene + "', the analysis uses '" + w.scene.name + "'"};
-    // footage with landmarks: dlib's detector finds the face, the model is framed on it, and the
-    // tracked features are the landmark contours, on the frame and on the model alike
-    const bool landmark_mode = a->auto_init && !known_camera && a->detector == "landmarks";
-    LandmarkDetector landmarker;
-    LandmarkInit li;
-    if (landmark_mode) {
-      if (Status s = landmarker.load(find_landmark_model()); !s)
-        throw UsageError{"--auto-init: " + s.message + "; or give --detector haar"};
-      if (Status s = init_from_landmarks(w, landmarker, frames[0], &li); !s) throw UsageError{s.message};
-      cam.view = li.view;
-      cam.head_centre = head_centre(w, cam.view);
-      mk.outlines = li.outlines;
-      initial = contours_from_landmarks(li.frame.points);
-      if (Status s = validate_contours(initial, width, height); !s)
-        throw UsageError{"--auto-init: the face's landmarks leave the frame (" + s.message + "); give --contours FILE"};
-      std::cout << "face found at (" << li.frame.box[0] << ", " << li.frame.box[1] << ") " << li.frame.box[2] << "x"
-                << li.frame.box[3] << " px in frame 0 (detector score " << std::fixed << std::setprecision(2)
-                << li.frame.score << "); model framed on it in " << li.renders << " renderings, landmarks within "
-                << li.residual_px << " px RMS" << std::defaultfloat << "\n";
-    }
-    // outline samples 1 px apart on make-up edges; on landmark contours about half the landmarks'
-    // spacing (interocular / 16): each landmark is one observation, and denser samples of the same
-    // jittering point made its noise pass the estimator's noise threshold as a muscle (under rigid
-    // motion of the astronaut photo: a false corrugator of 0.36 at 1 px, a mentalis of 0.17 at
-    // interocular / 32)
-    const Real sample_spacing = landmark_mode ? std::max(1.0, interocular_distance(li.frame.points) / 16) : 1.0;
-    const ResponseSampling sampling = response_sampling(w, mk, cam.view, sample_spacing);
-    if (a->auto_init && known_camera) {
-      // a synthetic sequence: the model's own outlines, projected by the sequence's camera
-      const SimState rest = make_rest_state(w.model);
-      initial = project_outlines(w, mk, cam.view, rest);
-      if (Status s = validate_contours(initial, width, height); !s) throw UsageError{"--auto-init: " + s.message};
-    } else if (a->auto_init && !landmark_mode) {
-      // footage: the Haar face detector places the model's outlines, the snakes refine them
-      FaceDetection det;
-      if (Status s = detect_initial_contours(w, mk, cam.view, frames[0], &initial, &det); !s) throw UsageError{s.message};
-      std::cout << "face found at (" << det.face.x << ", " << det.face.y << ") " << det.face.width << "x" << det.face.height
-                << " px in frame 0; feature template placed at scale " << std::fixed << std::setprecision(3)
-                << std::hypot(det.affine(0, 0), det.affine(1, 0)) << " (box " << det.scale << ")"
-                << (det.aligned ? ", aligned to the frame" : ", box only: the image alignment did not converge")
-                << std::defaultfloat << "\n";
-    }
-    const auto t_resp = std::chrono::steady_clock::now();
-    FeatureResponse response;
-    const std::vector<EstimatorParameter> params = estimator_parameters(w);
-    bool cached = false;
-    if (!a->response.empty() && fs::exists(a->response)) {
-      Status s = read_response_cache(a->response, cam, outlines_key(mk.outlines), params, &response);
-      if (s) cached = true;
-      else std::cerr << "physface: " << s.message << "; computing it again\n";
-    }
-    if (!cached) {
+    AnalysisOptions ao;
+    ao.auto_init = a->auto_init;
+    ao.initial = initial;
+    if (known_camera) ao.camera = cam;
+    ao.camera_source = camera_path;
+    ao.detector = a->detector;
+    ao.prior_stiffness = a->prior_stiffness;
+    ao.min_confidence = a->min_confidence;
+    ao.sparsity = a->sparsity;
+    ao.coarse = a->coarse;
+    ao.tolerance = a->tolerance;
+    ao.refine = a->refine;
+    ao.response_cache = a->response;
+    std::unique_ptr<AnalysisPipeline> pipeline;
+    {
       Progress p("model response");
-      if (Status s = build_feature_response(w, mk, cam.view, sampling, &response, [&](int d, int t) { p.update(d, t); }); !s)
-        throw UsageError{s.message};
-      p.finish();
-      if (!a->response.empty())
-        if (Status s = write_response_cache(a->response, response, cam, outlines_key(mk.outlines)); !s)
-          throw UsageError{s.message};
+      pipeline = std::make_unique<AnalysisPipeline>(w, mk, frames[0], ao, std::cout, [&](int d, int t) { p.update(d, t); });
     }
-    const double response_seconds = since(t_resp);
-    // tracker and estimators
-    TrackerOptions to;
-    to.snake.tolerance = a->tolerance;
-    to.coarse_sigma = a->coarse;
-    FeatureTracker tracker;
-    if (Status s = tracker.init(initial, width, height, to); !s) throw UsageError{s.message};
-    EstimatorOptions eo;
-    eo.sparsity = a->sparsity;
-    eo.register_first_frame = !known_camera;
-    eo.estimate_head_scale = landmark_mode;
-    eo.corresponding_points = landmark_mode;
-    eo.restart_from_rest = landmark_mode;
-    if (landmark_mode) {
-      // point to line through the corresponding point: dlib's landmarks jitter most along their
-      // contours (a false mentalis of 0.25-0.38 under rigid motion with the along-curve residual)
-      eo.tangential_weight = 0;
-      // the lasso's noise threshold assumes independent residuals; several samples share each
-      // landmark's noise, so the threshold grows with the square root of the samples per landmark
-      // (about 2 here: 3 -> 4.2; at 3 a false zygomaticus of 0.17 under rigid motion)
-      std::size_t samples = 0, landmarks = 0;
-      for (std::size_t c = 0; c < sampling.segment.size(); ++c) samples += sampling.segment[c].size();
-      for (const LandmarkContour& d : landmark_contours()) landmarks += d.ids.size();
-      eo.noise_threshold *= std::sqrt(std::max<Real>(1.0, static_cast<Real>(samples) / static_cast<Real>(landmarks)));
-      std::cout << "landmark fit: " << samples << " outline samples on " << landmarks << " landmarks, noise threshold "
-                << std::setprecision(3) << eo.noise_threshold << std::defaultfloat << "\n";
-    }
-    // landmark noise is about a pixel and an expression moves a landmark several: Huber weights at
-    // 0.3 px (for point-to-curve residuals on make-up edges) made the smile's mouth corners outliers
-    // and the zygomaticus was estimated 0 on the model's own bare-skin smile
-    if (landmark_mode) eo.huber_px = 0;
-    // the paper's rules read the make-up contours (hairline, nasolabial furrows, chin boss)
-    const bool rules_on = !landmark_mode;
-    eo.rule_ties = default_rule_ties(w);
-    eo.model_ties = facs_model_ties(w);
-    eo.model_held = muscles_outside_expressions(w);
-    ModelEstimator model_est(response, eo);
-    RuleEstimator rule_est(response, eo);
-    RefineOptions ro;
-    ro.iterations = a->refine;
-    ModelRefiner refine_model(w, mk, cam.view, sampling, ro), refine_rules(w, mk, cam.view, sampling, ro);
+    cam = pipeline->camera();
+    initial = pipeline->initial_contours();
+    const bool landmark_mode = pipeline->landmark_mode();
+    const bool rules_on = pipeline->rules_on();
+    const std::vector<EstimatorParameter>& params = pipeline->parameters();
+    const EstimatorOptions& eo = pipeline->estimator_options();
+    const FeatureTracker& tracker = pipeline->tracker();
+    const ModelEstimator& model_est = pipeline->model_estimator();
+    const RuleEstimator& rule_est = pipeline->rule_estimator();
+    const LandmarkInit& li = pipeline->landmark_init();
     std::unique_ptr<AnalysisRenderer> renderer;
     std::unique_ptr<VideoSink> video;
     if (!a->no_panels) renderer = std::make_unique<AnalysisRenderer>(w, nullptr, cam.view, 2);
@@ -675,79 +568,23 @@ Runner add_analyze(CLI::App& app) {
         t->header.push_back(h);
     }
     json contours_frames = json::array();
-    struct Timing {
-      double landmarks = 0, potential = 0, snakes = 0, model = 0, rules = 0, refine = 0, render = 0;
-    };
+    using Timing = FrameTiming;
     std::vector<Timing> timing;
     std::vector<int> iterations;
-    int unconverged = 0, flagged = 0, detector_missed = 0;
-    Real worst_prior_px = 0;
-    FaceLandmarks face = li.frame;
+    int unconverged = 0, flagged = 0;
     SimState drive_state = make_rest_state(w.model);
     const int scale = std::max(1, 384 / std::max(width, height));
     Progress progress("analyze");
     for (std::size_t k = 0; k < frames.size(); ++k) {
-      Timing tm;
-      // landmarks: this frame's detection (the face followed from the last), else the predictor in
-      // the last box; the snakes are held to its contours
-      bool missed = false;
-      const auto t_landmarks = std::chrono::steady_clock::now();
-      if (landmark_mode && k > 0) {
-        const Eigen::Vector4d last = face.box;
-        if (!landmarker.detect(frames[k], &face, &last)) {
-          face = landmarker.fit(frames[k], last);
-          missed = true;
-          ++detector_missed;
-        }
-      }
-      if (landmark_mode)
-        if (Status s = tracker.set_priors(contours_from_landmarks(face.points), a->prior_stiffness); !s)
-          throw UsageError{"frame " + std::to_string(k) + ": " + s.message};
-      tm.landmarks = since(t_landmarks);
-      const TrackSummary ts = tracker.track(frames[k]);
-      if (!ts.status) throw UsageError{"frame " + std::to_string(k) + ": " + ts.status.message};
-      tm.potential = ts.potential_seconds;
-      tm.snakes = ts.snake_seconds;
-      iterations.push_back(ts.iterations);
-      if (!ts.converged) ++unconverged;
-      const std::vector<FeatureContour> cs = tracker.contours();
-      // landmarks: the estimator reads the snake-refined landmark contours at the response's samples
-      std::vector<FeatureContour> fit_input = cs;
-      if (landmark_mode) {
-        fit_input = refined_landmarks(contours_from_landmarks(face.points), cs);
-        for (std::size_t c = 0; c < fit_input.size(); ++c) fit_input[c].points = sample_polyline(sampling, c, fit_input[c].points);
-      }
-      ContractionEstimate em, er;
-      if (k == 0) {
-        if (Status s = model_est.calibrate(fit_input); !s) throw UsageError{"frame 0: " + s.message};
-        if (rules_on)
-          if (Status s = rule_est.calibrate(cs); !s) throw UsageError{"frame 0: " + s.message};
-        em.values.assign(params.size(), 0.0);
-        er.values.assign(params.size(), 0.0);
-      } else {
-        auto t0 = std::chrono::steady_clock::now();
-        em = model_est.estimate(fit_input);
-        tm.model = since(t0);
-        t0 = std::chrono::steady_clock::now();
-        if (rules_on) er = rule_est.estimate(cs);
-        else er.values.assign(params.size(), 0.0);
-        tm.rules = since(t0);
-        if (!em.status) throw UsageError{"frame " + std::to_string(k) + ": " + em.status.message};
-        if (!er.status) throw UsageError{"frame " + std::to_string(k) + ": " + er.status.message};
-        t0 = std::chrono::steady_clock::now();
-        if (a->refine > 0) {
-          em = refine_model.refine([&](const LocalModel& lm) { return model_est.estimate(fit_input, &lm); }, em);
-          if (rules_on) er = refine_rules.refine([&](const LocalModel& lm) { return rule_est.estimate(cs, &lm); }, er);
-        }
-        tm.refine = since(t0);
-      }
-      // tracking confidence (docs/analysis.md): convergence, and with landmarks the detector's
-      // score and how closely the snakes keep to the landmark outlines
-      const FrameConfidence conf = landmark_mode ? landmark_confidence(face.score, missed, tracker.prior_distance().first,
-                                                                       interocular_distance(face.points), ts.converged)
-                                                 : makeup_confidence(em.rms_residual, ts.converged);
-      if (landmark_mode) worst_prior_px = std::max(worst_prior_px, tracker.prior_distance().second);
-      const bool flag = conf.value < a->min_confidence;
+      FrameAnalysis fa_k = pipeline->next(frames[k]);
+      Timing& tm = fa_k.timing;
+      iterations.push_back(fa_k.iterations);
+      if (!fa_k.converged) ++unconverged;
+      const std::vector<FeatureContour>& cs = fa_k.contours;
+      const ContractionEstimate& em = fa_k.model;
+      const ContractionEstimate& er = fa_k.rules;
+      const FrameConfidence& conf = fa_k.confidence;
+      const bool flag = fa_k.flagged;
       if (flag) ++flagged;
       for (auto [t, e] : {std::pair{&csv_model, &em}, std::pair{&csv_rules, &er}}) {
         std::vector<double> row = {static_cast<double>(k)};
@@ -766,7 +603,7 @@ Runner add_analyze(CLI::App& app) {
       if (renderer && static_cast<int>(k) % a->panel_every == 0) {
         const auto t0 = std::chrono::steady_clock::now();
         const ContractionEstimate& drive = a->drive == "model" ? em : er;
-        const Controls ctl = refine_model.controls_of(drive.values);
+        const Controls ctl = pipeline->model_refiner().controls_of(drive.values);
         if (const StaticSettleSummary ss = settle_static(w, ctl, &drive_state); !ss.converged)
           std::cerr << "physface: frame " << k << ": the driven model did not fully settle (residual " << ss.max_force << ")\n";
         Image model_img;
@@ -914,8 +751,8 @@ Runner add_analyze(CLI::App& app) {
                  {"fps_tracking_and_estimators", table_fps},
                  {"fps_with_refinement", full_fps},
                  {"seconds",
-                  {{"response", response_seconds},
-                   {"response_cached", cached},
+                  {{"response", pipeline->response_seconds()},
+                   {"response_cached", pipeline->response_cached()},
                    {"landmarks", sum.landmarks},
                    {"potential", sum.potential},
                    {"snakes", sum.snakes},
@@ -925,14 +762,14 @@ Runner add_analyze(CLI::App& app) {
                    {"panels", sum.render},
                    {"total", since(t_start)}}},
                  {"snake_factorizations", tracker.snakes().n_factorizations},
-                 {"refinement_settles", refine_model.settles() + refine_rules.settles()},
+                 {"refinement_settles", pipeline->refinement_settles()},
                  {"rules_estimate", rule_est.estimated()},
                  {"unidentifiable", model_est.unidentifiable()},
                  {"not_estimated", eo.model_held}};
     if (landmark_mode) {
-      summary["landmarks"] = {{"detector_missed_frames", detector_missed},
+      summary["landmarks"] = {{"detector_missed_frames", pipeline->detector_missed()},
                               {"prior_stiffness", a->prior_stiffness},
-                              {"largest_prior_distance_px", worst_prior_px},
+                              {"largest_prior_distance_px", pipeline->worst_prior_px()},
                               {"frame0_score", li.frame.score},
                               {"model_framing_residual_px", li.residual_px}};
     }
@@ -960,8 +797,8 @@ Runner add_analyze(CLI::App& app) {
               << unconverged << " frames with unconverged snakes; " << flagged << " flagged below confidence "
               << a->min_confidence << "\n";
     if (landmark_mode)
-      std::cout << "  landmarks: detector missed " << detector_missed << " frames; snakes within " << std::setprecision(2)
-                << worst_prior_px << " px of the landmark outlines; rules estimator not applicable (it reads the "
+      std::cout << "  landmarks: detector missed " << pipeline->detector_missed() << " frames; snakes within " << std::setprecision(2)
+                << pipeline->worst_prior_px() << " px of the landmark outlines; rules estimator not applicable (it reads the "
                 << "paper's make-up contours)\n";
     if (const std::vector<std::string> blind = model_est.unidentifiable(); !blind.empty()) {
       std::cout << "  not identifiable from the tracked contours (held at 0 by the model estimator):";

@@ -12,6 +12,12 @@
 #include <mutex>
 #include <stdexcept>
 
+#include <filesystem>
+#include <sstream>
+
+#include <opencv2/imgproc.hpp>
+
+#include "app/analysis_pipeline.h"
 #include "app/face_view.h"
 #include "physface/app/session.h"
 #include "physface/io/image_io.h"
@@ -257,6 +263,7 @@ class Face {
   }
 
   Index n_vertices() const { return world_.model.n_surface; }
+  const World& world() const { return world_; }
   const std::string& name() const { return world_.scene.name; }
 
  private:
@@ -311,6 +318,140 @@ py::dict compare(const PositionsIn& a, const PositionsIn& b) {
   return out;
 }
 
+// frames from a path (video, image folder, synth-video directory) or a sequence of (H, W) / (H, W, 3)
+// uint8 RGB arrays, as 8-bit grey like the command's reader; the camera.json of a directory
+std::vector<cv::Mat> grey_frames(const py::object& frames, int max_frames, std::string* camera_path) {
+  std::vector<cv::Mat> out;
+  if (py::isinstance<py::str>(frames) || py::hasattr(frames, "__fspath__")) {
+    const std::string path = py::str(frames).cast<std::string>();
+    double fps = 0;
+    std::string dir;
+    if (Status s = read_frames(path, max_frames, &out, &fps, &dir); !s) throw InputError(s.message);
+    if (std::filesystem::is_directory(path) && std::filesystem::exists(std::filesystem::path(path) / "camera.json"))
+      *camera_path = (std::filesystem::path(path) / "camera.json").string();
+    return out;
+  }
+  std::size_t k = 0;
+  for (auto item : frames) {
+    if (max_frames > 0 && static_cast<int>(k) >= max_frames) break;
+    const auto a = py::array_t<std::uint8_t, py::array::c_style | py::array::forcecast>::ensure(item);
+    if (!a || !(a.ndim() == 2 || (a.ndim() == 3 && a.shape(2) == 3)))
+      throw InputError("analyze: frame " + std::to_string(k) + ": expected an (H, W) or (H, W, 3) uint8 array");
+    const int h = static_cast<int>(a.shape(0)), w = static_cast<int>(a.shape(1));
+    cv::Mat grey;
+    if (a.ndim() == 2) {
+      grey = cv::Mat(h, w, CV_8UC1, const_cast<std::uint8_t*>(a.data())).clone();
+    } else {
+      cv::cvtColor(cv::Mat(h, w, CV_8UC3, const_cast<std::uint8_t*>(a.data())), grey, cv::COLOR_RGB2GRAY);
+    }
+    if (!out.empty() && (grey.cols != out[0].cols || grey.rows != out[0].rows))
+      throw InputError("analyze: frame " + std::to_string(k) + " is " + std::to_string(w) + "x" + std::to_string(h) +
+                       ", frame 0 is " + std::to_string(out[0].cols) + "x" + std::to_string(out[0].rows));
+    out.push_back(std::move(grey));
+    ++k;
+  }
+  if (out.empty()) throw InputError("analyze: no frames");
+  return out;
+}
+
+py::array_t<double> rows_array(std::vector<double>&& values, std::size_t rows) {
+  auto* owner = new std::vector<double>(std::move(values));
+  py::capsule free_it(owner, [](void* p) { delete static_cast<std::vector<double>*>(p); });
+  const auto r = static_cast<py::ssize_t>(rows), c = static_cast<py::ssize_t>(rows ? owner->size() / rows : 0);
+  return py::array_t<double>({r, c}, {c * py::ssize_t{sizeof(double)}, py::ssize_t{sizeof(double)}}, owner->data(), free_it);
+}
+
+py::dict analyze(const World& world, const py::object& frames, const py::object& camera, const py::object& contours,
+                 const std::string& detector, int refine, double sparsity, double min_confidence, double landmark_stiffness,
+                 int max_frames, const py::object& response) {
+  if (detector != "landmarks" && detector != "haar") throw InputError("--detector '" + detector + "': expected landmarks or haar");
+  if (refine < 0 || refine > 10) throw InputError("--refine must lie in 0..10");
+  if (!(sparsity >= 0 && sparsity < 1)) throw InputError("--sparsity must lie in [0, 1)");
+  if (!(min_confidence >= 0 && min_confidence <= 1)) throw InputError("--min-confidence must lie in 0..1");
+  if (!(landmark_stiffness >= 0 && landmark_stiffness <= 100)) throw InputError("--landmark-stiffness must lie in 0..100");
+  AnalysisOptions ao;
+  ao.detector = detector;
+  ao.refine = refine;
+  ao.sparsity = sparsity;
+  ao.min_confidence = min_confidence;
+  ao.prior_stiffness = landmark_stiffness;
+  if (!response.is_none()) {
+    ao.response_cache = py::str(response).cast<std::string>();
+    if (Status s = check_response_cache_path(ao.response_cache); !s) throw InputError("--response " + s.message);
+  }
+  std::string camera_path;
+  const std::vector<cv::Mat> grey = grey_frames(frames, max_frames, &camera_path);
+  const int width = grey[0].cols, height = grey[0].rows;
+  if (width < 16 || height < 16) throw InputError("analyze: frames of " + std::to_string(width) + "x" + std::to_string(height) + " are too small");
+  if (!camera.is_none()) camera_path = py::str(camera).cast<std::string>();
+  if (!camera_path.empty()) {
+    CameraFile cam;
+    if (Status s = read_camera_json(camera_path, &cam); !s) throw InputError(s.message);
+    if (cam.view.width != width || cam.view.height != height)
+      throw InputError(camera_path + ": made for " + std::to_string(cam.view.width) + "x" + std::to_string(cam.view.height) +
+                       " frames, the input is " + std::to_string(width) + "x" + std::to_string(height));
+    ao.camera = cam;
+    ao.camera_source = camera_path;
+  }
+  if (contours.is_none()) {
+    ao.auto_init = true;
+  } else {
+    const std::string path = py::str(contours).cast<std::string>();
+    if (Status s = read_contours_json(path, &ao.initial); !s) throw InputError(s.message);
+    if (Status s = validate_contours(ao.initial, width, height); !s) throw InputError(path + ": " + s.message);
+  }
+  Makeup makeup;
+  if (Status s = make_makeup(world, &makeup); !s) throw InputError(s.message);
+
+  // as the command: the estimators' small products run on one thread (faster on two busy cores,
+  // and the same sums in the same order, so the same estimates)
+  Eigen::setNbThreads(1);
+  std::vector<FrameAnalysis> results;
+  std::ostringstream log;
+  std::vector<std::string> names;
+  bool rules_on = false, landmarks = false;
+  try {
+    py::gil_scoped_release release;
+    AnalysisPipeline pipeline(world, makeup, grey[0], ao, log);
+    for (const auto& p : pipeline.parameters()) names.push_back(p.name);
+    rules_on = pipeline.rules_on();
+    landmarks = pipeline.landmark_mode();
+    for (const cv::Mat& f : grey) results.push_back(pipeline.next(f));
+  } catch (const UsageError& e) {
+    throw InputError(e.message);
+  }
+  const std::size_t n = results.size(), np = names.size();
+  std::vector<double> model, rules, head, residual, confidence;
+  std::vector<bool> flagged;
+  int n_flagged = 0;
+  for (const FrameAnalysis& r : results) {
+    model.insert(model.end(), r.model.values.begin(), r.model.values.end());
+    rules.insert(rules.end(), r.rules.values.begin(), r.rules.values.end());
+    head.insert(head.end(), {r.model.head.tx, r.model.head.ty, r.model.head.roll_deg, r.model.head.scale});
+    residual.push_back(r.model.rms_residual);
+    confidence.push_back(r.confidence.value);
+    flagged.push_back(r.flagged);
+    n_flagged += r.flagged;
+  }
+  if (2 * n_flagged > static_cast<int>(n))
+    throw SolveError("analyze: tracking lost in " + std::to_string(n_flagged) + " of " + std::to_string(n) +
+                     " frames (confidence below " + number(min_confidence) + ")");
+  (void)np;
+  py::dict out;
+  out["parameters"] = names;
+  out["model"] = rows_array(std::move(model), n);
+  out["rules"] = rules_on ? py::object(rows_array(std::move(rules), n)) : py::object(py::none());
+  out["head"] = rows_array(std::move(head), n);
+  out["rms_residual"] = py::array_t<double>(static_cast<py::ssize_t>(n), residual.data());
+  out["confidence"] = py::array_t<double>(static_cast<py::ssize_t>(n), confidence.data());
+  py::array_t<bool> f(static_cast<py::ssize_t>(n));
+  for (std::size_t k = 0; k < n; ++k) f.mutable_at(static_cast<py::ssize_t>(k)) = flagged[k];
+  out["flagged"] = f;
+  out["features"] = landmarks ? "landmarks (dlib 68-point predictor)" : "make-up contours";
+  out["log"] = log.str();
+  return out;
+}
+
 py::array_t<std::uint8_t> read_png_array(const std::string& path) {
   Image image;
   if (Status s = read_png(path, &image); !s) throw InputError(s.message);
@@ -328,8 +469,23 @@ void write_png_array(const std::string& path, const py::array_t<std::uint8_t, py
 
 }  // namespace physface::python
 
+namespace {
+const char* kAnalyzeDoc =
+    "Track facial features in frames with snakes and estimate the muscle contractions (T&W90 §6), as\n"
+    "`physface analyze INPUT --auto-init` does. frames: a path (video, image folder, synth-video directory)\n"
+    "or a sequence of (H, W) or (H, W, 3) uint8 RGB arrays. camera: a synthetic sequence's camera.json\n"
+    "(a directory's own is found); contours: an initial_contours.json, else the model's outlines\n"
+    "(synthetic input) or dlib's landmarks (footage; detector='haar' for the paper's make-up contours).\n"
+    "Returns a dict: parameters (names), model (F, P) contractions of the model-based estimator, rules\n"
+    "(F, P) or None, head (F, 4) tx_px, ty_px, roll_deg, scale, rms_residual, confidence and flagged (F,),\n"
+    "features, log. Frame 0 is the calibration (zeros). response: a cache file for the model's feature\n"
+    "response (read if valid, else written; --response). Raises InputError on bad input and SolveError\n"
+    "when tracking is lost in more than half the frames.";
+}  // namespace
+
 PYBIND11_MODULE(physface, m) {
   using namespace physface::python;
+  static const std::string kModuleAnalyzeDoc = std::string(kAnalyzeDoc) + "\nOn the default face; face.analyze() on a loaded scene.";
   m.doc() =
       "physface: physically based facial animation (Terzopoulos & Waters 1990) from Python.\n\n"
       "    face = physface.load_scene()                      # the default face\n"
@@ -382,7 +538,19 @@ PYBIND11_MODULE(physface, m) {
            "Draw the current state (after step()) as an (H, W, 3) uint8 array.")
       .def("muscles", &Face::muscles, "list of dicts: name, type, drive_nodes")
       .def("action_units", &Face::action_units, "list of dicts: id, name, muscles (name -> weight), jaw_deg")
-      .def("expressions", &Face::expressions, "list of dicts: name, prototype, aus (id -> intensity)");
+      .def("expressions", &Face::expressions, "list of dicts: name, prototype, aus (id -> intensity)")
+      .def(
+          "analyze",
+          [](const Face& f, const py::object& frames, const py::object& camera, const py::object& contours,
+             const std::string& detector, int refine, double sparsity, double min_confidence, double landmark_stiffness,
+             int max_frames, const py::object& response) {
+            return analyze(f.world(), frames, camera, contours, detector, refine, sparsity, min_confidence,
+                           landmark_stiffness, max_frames, response);
+          },
+          py::arg("frames"), py::arg("camera") = py::none(), py::arg("contours") = py::none(),
+          py::arg("detector") = "landmarks", py::arg("refine") = 2, py::arg("sparsity") = 0.04,
+          py::arg("min_confidence") = 0.5, py::arg("landmark_stiffness") = 0.1, py::arg("max_frames") = 0,
+          py::arg("response") = py::none(), kAnalyzeDoc);
 
   m.def(
       "load_scene",
@@ -392,6 +560,20 @@ PYBIND11_MODULE(physface, m) {
       py::arg("path") = py::none(), py::arg("overrides") = std::vector<std::string>{},
       "Load a scene: None for the default face, a built-in name (face, patch, lattice) or a scene .toml path.\n"
       "overrides: 'section.key=value' strings, as --set. Raises InputError naming the file and field.");
+  m.def(
+      "analyze",
+      [](const py::object& frames, const py::object& camera, const py::object& contours, const std::string& detector,
+         int refine, double sparsity, double min_confidence, double landmark_stiffness, int max_frames,
+         const py::object& response) {
+        static std::unique_ptr<Face> face;  // the default face, built on first use
+        if (!face) face = std::make_unique<Face>("face", std::vector<std::string>{});
+        return analyze(face->world(), frames, camera, contours, detector, refine, sparsity, min_confidence,
+                       landmark_stiffness, max_frames, response);
+      },
+      py::arg("frames"), py::arg("camera") = py::none(), py::arg("contours") = py::none(), py::arg("detector") = "landmarks",
+      py::arg("refine") = 2, py::arg("sparsity") = 0.04, py::arg("min_confidence") = 0.5,
+      py::arg("landmark_stiffness") = 0.1, py::arg("max_frames") = 0, py::arg("response") = py::none(),
+      kModuleAnalyzeDoc.c_str());
   m.def("read_png", &read_png_array, py::arg("path"), "An 8-bit PNG as an (H, W, 3) uint8 RGB array.");
   m.def("write_png", &write_png_array, py::arg("path"), py::arg("image"),
         "Write an (H, W, 3) uint8 RGB array as PNG (through a temporary file: all or nothing).");

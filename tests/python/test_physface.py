@@ -198,6 +198,44 @@ class MemoryTest(unittest.TestCase):
         self.assertLess(after - before, 4 << 20, f"RSS {before} -> {after}")
 
 
+class AnalyzeTest(unittest.TestCase):
+    def test_estimates_equal_the_command_lines_and_arrays_equal_paths(self):
+        with tempfile.TemporaryDirectory() as d:
+            code, out = cli("synth-video", "--expression", "happiness", "--frames", "8", "-o", d + "/seq")
+            self.assertEqual(code, 0, out)
+            cache = d + "/response.json"
+            code, out = cli("analyze", d + "/seq", "--auto-init", "--no-panels", "--response", cache, "-o", d + "/ana")
+            self.assertEqual(code, 0, out)
+            with open(d + "/ana/contractions_model.csv") as f:
+                header = f.readline().strip().split(",")
+                table = np.array([[float(v) for v in line.strip().split(",")] for line in f])
+            r = physface.analyze(d + "/seq", response=cache)  # the command's cached response: no settles
+            names = r["parameters"]
+            self.assertEqual(header[1:1 + len(names)], names)
+            self.assertEqual(r["model"].shape, (8, len(names)))
+            self.assertLess(np.abs(r["model"] - table[:, 1:1 + len(names)]).max(), 1e-5)
+            self.assertEqual(r["features"], "make-up contours")
+            # the smile is found: the zygomatic majors move, frame 0 is the calibration
+            zyg = names.index("zygomatic_major_left")
+            self.assertEqual(r["model"][0].max(), 0.0)
+            self.assertGreater(r["model"][3, zyg], 0.3)  # the truth: 0.5 at frames 3-4, 0 at both ends
+            self.assertEqual(r["head"].shape, (8, 4))
+            self.assertFalse(r["flagged"].any())
+            # the same frames as arrays, with the sequence's camera, give the same estimates
+            frames = [physface.read_png(os.path.join(d, "seq", "frames", name))
+                      for name in sorted(os.listdir(d + "/seq/frames"))]
+            a = physface.analyze(frames, camera=d + "/seq/camera.json", response=cache)
+            self.assertTrue(np.array_equal(a["model"], r["model"]))
+            with self.assertRaises(physface.InputError) as e:
+                physface.analyze([frames[0], frames[0][:100]])
+            self.assertIn("frame 1 is", str(e.exception))
+            with self.assertRaises(physface.InputError):
+                physface.analyze([])
+            with self.assertRaises(physface.InputError) as e:
+                physface.analyze(frames, refine=11)
+            self.assertIn("--refine must lie in 0..10", str(e.exception))
+
+
 class ExampleTest(unittest.TestCase):
     def test_the_fitting_example_recovers_its_contractions(self):
         r = subprocess.run(["python3" if not os.path.exists("/usr/bin/python3") else "/usr/bin/python3",
