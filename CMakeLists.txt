@@ -29,6 +29,7 @@ find_package(benchmark REQUIRED)
 find_package(OpenMP)
 find_package(dlib REQUIRED)  # Debian libdlib-dev: face detector and landmark predictor (analysis)
 find_package(OpenSSL REQUIRED)  # SHA-256 of input files for the rig's provenance
+find_package(GIF 5 REQUIRED)     # animated GIF output (giflib)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(OSMESA REQUIRED IMPORTED_TARGET osmesa)
 pkg_check_modules(TOMLPP REQUIRED IMPORTED_TARGET tomlplusplus)
@@ -56,7 +57,7 @@ file(GLOB_RECURSE IO_SOURCES CONFIGURE_DEPENDS src/io/*.cpp)
 add_library(physface_io STATIC ${IO_SOURCES})
 target_include_directories(physface_io PUBLIC include PRIVATE src)
 target_link_libraries(physface_io PUBLIC physface_core PRIVATE assimp::assimp PkgConfig::TOMLPP
-  nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio OpenSSL::Crypto)
+  nlohmann_json::nlohmann_json opencv_core opencv_imgproc opencv_imgcodecs opencv_videoio OpenSSL::Crypto GIF::GIF)
 target_compile_definitions(physface_io PRIVATE PHYSFACE_ASSET_DIR="${PHYSFACE_ASSET_DIR}")
 
 # render: off-screen OpenGL through OSMesa

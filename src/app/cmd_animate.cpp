@@ -47,7 +47,8 @@ class RigRecorder {
     return true;
   }
 
-  void add_frame(const Timeline& timeline, Real t, Real jaw_deg, const Matrix3X& simulated) {
+  // t: the script's time (the events' weights); key_time: when the frame plays (t / --speed)
+  void add_frame(const Timeline& timeline, Real t, Real key_time, Real jaw_deg, const Matrix3X& simulated) {
     std::vector<Real> weights(shapes_.size(), 0.0);
     for (std::size_t e = 0; e < timeline.events.size(); ++e) weights[event_shape_[e]] += timeline.events[e].weight(t);
     const ShapeError err = shape_error(blend(relaxed_, shapes_, weights), simulated);
@@ -56,7 +57,7 @@ class RigRecorder {
       worst_ = err.max;
       worst_time_ = t;
     }
-    times_.push_back(t);
+    times_.push_back(key_time);
     weights_.insert(weights_.end(), weights.begin(), weights.end());
     jaw_.push_back(jaw_deg);
   }
@@ -103,14 +104,22 @@ Runner add_animate(CLI::App& app) {
   auto out = std::make_shared<std::string>();
   auto meshes = std::make_shared<bool>(false);
   auto no_render = std::make_shared<bool>(false);
-  auto fps = std::make_shared<double>(25.0);
+  auto fps = std::make_shared<double>(0.0);
+  auto speed = std::make_shared<double>(1.0);
   auto dynamics = std::make_shared<std::string>("dynamic");
   args->add(sub);
   sub->add_option("--script", *script, "animation script (.toml)")->required();
-  sub->add_option("-o,--output", *out, "out.mp4 / out.avi (video), out.glb (glTF morph-weight animation over baked targets), or a directory (PNG frames)")->required();
+  sub->add_option("-o,--output", *out,
+                  "by extension, in any case: clip.mp4 (H.264), clip.avi (Motion JPEG), clip.gif (animated GIF), clip.glb "
+                  "(glTF morph-weight animation over baked targets); DIR/ (a trailing slash, or an existing directory): PNG frames")
+      ->required();
   sub->add_flag("--meshes", *meshes, "also write each frame's epidermis as OBJ (output must be a directory)");
   sub->add_flag("--no-render", *no_render, "write meshes only: no images, no GL context");
-  sub->add_option("--fps", *fps, "video frame rate; quasi-static: also frames per second of the script's time")->capture_default_str();
+  sub->add_option("--fps", *fps,
+                  "frames per second of the output, in (0, 240]; the clip lasts the script's time / --speed at any rate "
+                  "(default: dynamic, one frame per frame_every steps of sim.dt, 10 for 0.02 and 5 steps; quasi-static, 25)");
+  sub->add_option("--speed", *speed, "playback speed, in [0.01, 100]: 0.5 is slow motion at half speed, 2 twice as fast")
+      ->capture_default_str();
   sub->add_option("--dynamics", *dynamics,
                   "dynamic: the paper's RK2 physics, a frame every frame_every steps (the tissue lags the script); "
                   "quasi-static: every frame the equilibrium under the script's controls at its time, fps frames per second")
@@ -122,13 +131,15 @@ Runner add_animate(CLI::App& app) {
     const auto t0 = std::chrono::steady_clock::now();
     std::string ext = fs::path(*out).extension().string();
     for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-    const bool to_video = ext == ".mp4" || ext == ".avi";
-    const bool to_rig = ext == ".glb";
     std::error_code ec;
-    // `-o clip.gif` must not become a directory of PNGs named clip.gif
-    if (!to_video && !to_rig && !ext.empty() && !fs::is_directory(*out, ec))
-      throw UsageError{*out + ": '" + ext + "' is not a format animate writes (use .mp4 or .avi, .glb for a glTF rig "
-                       "animation, or a directory name without an extension for PNG frames)"};
+    // a directory only when asked for one: `-o clip.gif` or `-o clip` must not become a directory
+    const bool to_dir = (!out->empty() && out->back() == '/') || fs::is_directory(*out, ec);
+    const bool to_video = !to_dir && (ext == ".mp4" || ext == ".avi" || ext == ".gif");
+    const bool to_rig = !to_dir && ext == ".glb";
+    if (!to_dir && !to_video && !to_rig)
+      throw UsageError{*out + ": " + (ext.empty() ? std::string("no extension") : "'" + ext + "' is not a format animate writes") +
+                       ": give clip.mp4, clip.avi, clip.gif or clip.glb, or a directory with a trailing slash (" +
+                       (ext.empty() ? *out : std::string("frames")) + "/) for PNG frames"};
     if (to_rig) {
       if (*meshes) throw UsageError{*out + ": --meshes needs a directory as output"};
       check_output_directory(*out);
@@ -136,10 +147,12 @@ Runner add_animate(CLI::App& app) {
       if (*meshes || *no_render) throw UsageError{*out + ": --meshes and --no-render need a directory as output"};
       const fs::path dir = fs::path(*out).has_parent_path() ? fs::path(*out).parent_path() : fs::path(".");
       if (!fs::is_directory(dir, ec)) throw UsageError{*out + ": the directory " + dir.string() + " does not exist"};
-    } else if (fs::exists(*out, ec) && !fs::is_directory(*out, ec)) {
+    } else if (fs::exists(fs::path(*out), ec) && !fs::is_directory(*out, ec)) {
       throw UsageError{*out + ": exists and is not a directory"};
     }
-    if (!(*fps > 0 && *fps <= 240)) throw UsageError{"--fps must lie in (0, 240]"};
+    const bool fps_given = *fps != 0;
+    if (fps_given && !(*fps > 0 && *fps <= 240)) throw UsageError{"--fps must lie in (0, 240]"};
+    if (!(*speed >= 0.01 && *speed <= 100)) throw UsageError{"--speed must lie in [0.01, 100]"};
     Timeline timeline;
     if (Status s = load_timeline(*script, &timeline); !s) throw UsageError{s.message};
     World w;
@@ -166,14 +179,19 @@ Runner add_animate(CLI::App& app) {
     }
     std::unique_ptr<FaceView> face;
     if (!*no_render && !to_rig) face = std::make_unique<FaceView>(w, *view);
+    const FaceModel& m = w.model;
+    const SimOptions& opt = w.scene.sim;
+    // the output's frame rate: given, or the script's own cadence (dynamic) played in real time
+    const double frame_period = timeline.frame_every * opt.substeps * opt.dt;  // simulated s per script frame
+    const double out_fps = fps_given ? *fps : *dynamics == "quasi-static" ? 25.0 : 1.0 / frame_period;
+    // the script's own cadence: a frame every frame_every steps, exactly
+    const bool script_cadence = !fps_given && *speed == 1;
     std::unique_ptr<VideoSink> video;
     if (to_video) {
       Status s;
-      video = VideoSink::open(*out, *fps, face->options().width, face->options().height, &s);
+      video = VideoSink::open(*out, out_fps, face->options().width, face->options().height, &s);
       if (!video) throw UsageError{s.message};
     }
-    const FaceModel& m = w.model;
-    const SimOptions& opt = w.scene.sim;
     SimState state = make_rest_state(m);
     SimScratch scratch = make_scratch(m);
     Controls controls;
@@ -183,10 +201,19 @@ Runner add_animate(CLI::App& app) {
     const std::int64_t frame_every = static_cast<std::int64_t>(timeline.frame_every) * opt.substeps;
     int frames = 0;
     double sim_seconds = 0, draw_seconds = 0;
+    // "; 31 frames at 10 frames/s play 3.1 s, real time" (or "slow motion x0.5")
+    auto clip_account = [&](int n) {
+      std::ostringstream o;
+      o << std::fixed << std::setprecision(2) << "; " << n << " frames at " << out_fps << " frames/s play " << n / out_fps
+        << " s, ";
+      if (*speed == 1) o << "real time";
+      else o << (*speed < 1 ? "slow motion x" : "fast motion x") << std::defaultfloat << *speed;
+      return o.str();
+    };
     auto write_frame = [&]() {
       const auto td = std::chrono::steady_clock::now();
       if (rig) {
-        rig->add_frame(timeline, state.t, controls.jaw_deg, surface_positions(m, state));
+        rig->add_frame(timeline, state.t, state.t / *speed, controls.jaw_deg, surface_positions(m, state));
         ++frames;
         return;
       }
@@ -211,13 +238,13 @@ Runner add_animate(CLI::App& app) {
     if (*dynamics == "quasi-static") {
       // frame f shows the equilibrium under the script's controls at t = f / fps, solved warm from
       // frame f - 1: the apex pose is on screen at its apex time, and the clip lasts the script's time
-      const auto n_frames = static_cast<std::int64_t>(std::floor(timeline.duration * *fps + 1e-9)) + 1;
+      const auto n_frames = static_cast<std::int64_t>(std::floor(timeline.duration * out_fps / *speed + 1e-9)) + 1;
       StaticOptions so;
       so.tol_force = w.scene.equilibrium.static_tol_force;
       so.max_iterations = 20000;
       std::int64_t iterations = 0;
       for (std::int64_t f = 0; f < n_frames; ++f) {
-        state.t = static_cast<Real>(f) / *fps;
+        state.t = static_cast<Real>(f) * *speed / out_fps;
         if (Status s = resolve_controls(w.rig, w.facs, timeline.at(state.t), &controls); !s) throw UsageError{s.message};
         apply_controls(m, w.rig, controls, state);
         const auto ts = std::chrono::steady_clock::now();
@@ -228,7 +255,7 @@ Runner add_animate(CLI::App& app) {
         if (!report.ok || sum.stop == StaticStop::singular) {
           std::cerr << "physface: " << (report.ok ? sum.message : watchdog_message(m, opt, state, report)) << " (frame "
                     << frames << ")\n";
-          if (video) video->close();
+          if (video) video->abandon();  // no partial clip
           return 3;
         }
         write_frame();
@@ -238,24 +265,34 @@ Runner add_animate(CLI::App& app) {
       const std::string rig_line = rig ? rig->write(w, *out, *script) : "";
       const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       if (rig) std::cout << rig_line << "\n";
-      std::cout << "animated " << timeline.duration << " s quasi-statically: " << frames << " frames at " << *fps
+      std::cout << "animated " << timeline.duration << " s quasi-statically: " << frames << " frames at " << out_fps
                 << " frames/s, each an equilibrium (" << iterations << " L-BFGS iterations), wrote "
-                << (video ? video->description() : *out) << std::fixed << std::setprecision(2) << "; wall " << wall
-                << " s (solving " << sim_seconds << " s, frames " << draw_seconds << " s)\n";
+                << (video ? video->description() : *out) << clip_account(frames) << std::fixed << std::setprecision(2)
+                << "; wall " << wall << " s (solving " << sim_seconds << " s, frames " << draw_seconds << " s)\n";
       return 0;
     }
+    // frame f shows simulated time f * speed / fps, at the nearest step (exact for the script's own
+    // cadence; otherwise within dt / 2)
+    std::int64_t next_frame = 0;
+    auto frame_step = [&](std::int64_t f) {
+      return script_cadence ? f * frame_every
+                            : static_cast<std::int64_t>(std::llround(static_cast<double>(f) * *speed / (out_fps * opt.dt)));
+    };
     for (std::int64_t k = 0; k <= n_steps; ++k) {
       // the controls follow the script at every step; the physics takes them from there
       if (Status s = resolve_controls(w.rig, w.facs, timeline.at(state.t), &controls); !s) throw UsageError{s.message};
       apply_controls(m, w.rig, controls, state);
-      if (k % frame_every == 0) {
+      if (frame_step(next_frame) == k) {
         const WatchdogReport report = check_state(m, opt, w.scene.watchdog, state);
         if (!report.ok) {
           std::cerr << "physface: " << watchdog_message(m, opt, state, report) << " (frame " << frames << ")\n";
-          if (video) video->close();
+          if (video) video->abandon();  // no partial clip
           return 3;
         }
-        write_frame();
+        while (frame_step(next_frame) == k) {  // a rate finer than dt repeats the step's frame
+          write_frame();
+          ++next_frame;
+        }
       }
       if (k == n_steps) break;
       const auto ts = std::chrono::steady_clock::now();
@@ -269,7 +306,7 @@ Runner add_animate(CLI::App& app) {
     if (rig) std::cout << rig_line << "\n";
     std::cout << "animated " << timeline.duration << " s of simulated time in " << n_steps << " steps ("
               << std::fixed << std::setprecision(0) << n_steps / std::max(sim_seconds, 1e-9) << " steps/s), wrote "
-              << frames << " frames to " << (video ? video->description() : *out) << std::setprecision(2)
+              << frames << " frames to " << (video ? video->description() : *out) << clip_account(frames) << std::setprecision(2)
               << "; wall " << wall << " s (simulation " << sim_seconds << " s, frames " << draw_seconds << " s)\n";
     return 0;
   };

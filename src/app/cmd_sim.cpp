@@ -22,11 +22,13 @@ namespace fs = std::filesystem;
 void SceneArgs::add(CLI::App* app) {
   app->add_option("--scene", scene, "built-in scene (face, patch, lattice) or a scene .toml file")->capture_default_str();
   app->add_option("--integrator", integrator,
-                  "euler | explicit-euler | symplectic-euler | rk2-midpoint | rk2-heun | rk4 | implicit-euler");
+                  "euler | explicit-euler | symplectic-euler | rk2-midpoint | rk2-heun | rk4 | implicit-euler "
+                  "(default: the scene's sim.integrator, rk2-midpoint for face, patch and lattice)");
   app->add_option("--solver", solver,
-                  "static | newton | dynamic: how a still reaches its equilibrium (L-BFGS, Newton-Raphson, or the paper's relaxation)")
+                  "static | newton | dynamic: how a still reaches its equilibrium (L-BFGS, Newton-Raphson, or the paper's "
+                  "relaxation; default: the scene's equilibrium.solver, static)")
       ->check(CLI::IsMember({"static", "newton", "dynamic"}));
-  app->add_option("--dt", dt, "time step (overrides the scene's sim.dt)")->each([this](const std::string&) { dt_given = true; });
+  app->add_option("--dt", dt, "time step in s, > 0 (default: the scene's sim.dt, 0.02 for the face)")->each([this](const std::string&) { dt_given = true; });
   app->add_option("--set", set, "override a scene value: section.key=value (repeatable)");
   app->add_flag("--verbose", verbose, "print the repairs made to the mesh and lattice");
 }
@@ -45,10 +47,13 @@ std::vector<std::string> SceneArgs::overrides() const {
 }
 
 void ControlArgs::add(CLI::App* app) {
-  app->add_option("--expression", expressions, "NAME[:EMPHASIS] (repeatable; anger, disgust, fear, happiness, sadness, surprise)");
-  app->add_option("--au", aus, "N[:INTENSITY] FACS action unit (repeatable)");
-  app->add_option("--muscle", muscles, "NAME=C with 0 <= C <= 1 (repeatable)");
-  app->add_option("--jaw", jaw, "jaw rotation in degrees")
+  app->add_option("--expression", expressions,
+                  "NAME[:EMPHASIS], emphasis 0..2 or 0%..200%, default 1 (repeatable; anger, disgust, fear, happiness, "
+                  "sadness, surprise)");
+  app->add_option("--au", aus, "N[:INTENSITY] FACS action unit, intensity 0..2 or 0%..200%, default 1 (repeatable; "
+                               "`physface muscles` lists them)");
+  app->add_option("--muscle", muscles, "NAME=C, contraction 0..1 or 0%..100% (repeatable)");
+  app->add_option("--jaw", jaw, "jaw rotation in degrees, within the muscle set's [jaw] range (0..25 on the default face)")
       ->check(CLI::Validator(
           [](std::string& text) -> std::string {
             double v = 0;

@@ -35,11 +35,16 @@ std::string FacsTable::expression_list() const {
 
 namespace {
 
-bool to_real(const std::string& s, Real* out) {
+// a finite number, the whole token; "50%" reads as 0.5, as the panel reads it
+bool to_real(std::string s, Real* out) {
+  const bool percent = !s.empty() && s.back() == '%';
+  if (percent) s.pop_back();
   if (s.empty()) return false;
   char* end = nullptr;
   *out = std::strtod(s.c_str(), &end);
-  return end == s.c_str() + s.size() && std::isfinite(*out);
+  if (end != s.c_str() + s.size() || !std::isfinite(*out)) return false;
+  if (percent) *out /= 100;
+  return true;
 }
 
 std::string fmt(Real v) {
@@ -56,7 +61,7 @@ Status parse_expression_arg(const std::string& text, ControlRequest::Expr* out) 
   out->emphasis = 1;
   if (out->name.empty()) return Status::error("--expression '" + text + "': expected NAME[:EMPHASIS]");
   if (colon != std::string::npos && !to_real(text.substr(colon + 1), &out->emphasis))
-    return Status::error("--expression '" + text + "': the emphasis is not a number");
+    return Status::error("--expression '" + text + "': the emphasis is not a number (or a percentage, 150%)");
   if (out->emphasis < 0 || out->emphasis > kMaxEmphasis)
     return Status::error("--expression '" + text + "': emphasis " + fmt(out->emphasis) + " is out of range [0, " +
                          fmt(kMaxEmphasis) + "]");
@@ -73,7 +78,7 @@ Status parse_au_arg(const std::string& text, ControlRequest::Au* out) {
   out->id = value;
   out->intensity = 1;
   if (colon != std::string::npos && !to_real(text.substr(colon + 1), &out->intensity))
-    return Status::error("--au '" + text + "': the intensity is not a number");
+    return Status::error("--au '" + text + "': the intensity is not a number (or a percentage, 50%)");
   if (out->intensity < 0 || out->intensity > kMaxIntensity)
     return Status::error("--au '" + text + "': intensity " + fmt(out->intensity) + " is out of range [0, " +
                          fmt(kMaxIntensity) + "]");
@@ -85,7 +90,7 @@ Status parse_muscle_arg(const std::string& text, ControlRequest::Muscle* out) {
   if (eq == std::string::npos || eq == 0) return Status::error("--muscle '" + text + "': expected NAME=C");
   out->name = text.substr(0, eq);
   if (!to_real(text.substr(eq + 1), &out->value))
-    return Status::error("--muscle '" + text + "': the contraction is not a number");
+    return Status::error("--muscle '" + text + "': the contraction is not a number (or a percentage, 50%)");
   if (out->value < 0 || out->value > 1)
     return Status::error("--muscle '" + text + "': contraction " + fmt(out->value) + " is out of range [0, 1]");
   return Status::success();
@@ -123,7 +128,20 @@ Status resolve_controls(const MuscleRig& rig, const FacsTable& facs, const Contr
       std::string why;
       for (const auto& [id, reason] : facs.unexpressed)
         if (id == a.id) why = " (AU " + std::to_string(id) + " has no actuator: " + reason + ")";
-      return Status::error("unknown action unit " + std::to_string(a.id) + why + " (valid: " + facs.au_list() + ")");
+      // the nearest numbers the table has (an unexpressed AU is told why instead)
+      std::string near;
+      if (why.empty() && !facs.aus.empty()) {
+        int best = 1 << 30;
+        for (const auto& x : facs.aus) best = std::min(best, std::abs(x.id - a.id));
+        for (const auto& x : facs.aus)
+          if (std::abs(x.id - a.id) == best) {
+            near += near.empty() ? "; did you mean AU " : " or AU ";
+            near += std::to_string(x.id);
+            near += " (" + x.name + ")";
+          }
+        near += "?";
+      }
+      return Status::error("unknown action unit " + std::to_string(a.id) + why + near + " (valid: " + facs.au_list() + ")");
     }
     if (a.intensity < 0 || a.intensity > kMaxIntensity)
       return Status::error("AU " + std::to_string(a.id) + ": intensity " + fmt(a.intensity) + " is out of range [0, " +

@@ -1,6 +1,7 @@
 // PNG and video output for rendered frames, through OpenCV's codecs.
 #include "physface/io/image_io.h"
 #include "physface/io/temporary_file.h"
+#include "gif_writer_internal.h"
 
 #include <algorithm>
 #include <cctype>
@@ -127,6 +128,7 @@ struct VideoSink::Impl {
   int frames = 0;
   bool closed = false;
   cv::VideoWriter writer;
+  std::unique_ptr<gif_internal::GifStream> gif;
   cv::Mat bgr;
 };
 
@@ -153,21 +155,45 @@ std::unique_ptr<VideoSink> VideoSink::open(const std::string& path, double fps, 
 
   std::string why_frames;
   fs::path frame_dir = target;
-  if (ext == ".mp4" || ext == ".avi") {
-    const std::string code = !fourcc.empty() ? fourcc : (ext == ".mp4" ? "mp4v" : "MJPG");
+  if (ext == ".gif") {
     std::error_code ec;
     const fs::path directory = directory_of(target);
     if (!fs::is_directory(directory, ec)) return fail("directory '" + directory.string() + "' does not exist");
-    try {
-      impl->writer.open(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc(code[0], code[1], code[2], code[3]), fps,
-                        cv::Size(width, height), true);
-    } catch (const cv::Exception&) {
-      impl->writer.release();
+    Status s;
+    impl->gif = gif_internal::GifStream::open(path, width, height, fps, &s);
+    if (!impl->gif) return fail(s.message);
+    impl->kind = Kind::video;
+    impl->output = path;
+    impl->description = "animated GIF (" + fps_text.str() + " fps, a palette per frame) at " + path;
+    if (status) *status = Status::success();
+    return std::unique_ptr<VideoSink>(new VideoSink(std::move(impl)));
+  }
+  if (ext == ".mp4" || ext == ".avi") {
+    // MP4: H.264 (Debian's OpenCV encodes it through FFmpeg's libx264, yuv420p), which browsers and
+    // players take; MPEG-4 Part 2 (mp4v) only if that does not open. AVI: Motion JPEG.
+    std::vector<std::string> codes;
+    if (!fourcc.empty()) codes = {fourcc};
+    else if (ext == ".mp4") codes = {"avc1", "mp4v"};
+    else codes = {"MJPG"};
+    std::error_code ec;
+    const fs::path directory = directory_of(target);
+    if (!fs::is_directory(directory, ec)) return fail("directory '" + directory.string() + "' does not exist");
+    std::string code;
+    for (const std::string& c : codes) {
+      code = c;
+      try {
+        impl->writer.open(path, cv::CAP_FFMPEG, cv::VideoWriter::fourcc(c[0], c[1], c[2], c[3]), fps,
+                          cv::Size(width, height), true);
+      } catch (const cv::Exception&) {
+        impl->writer.release();
+      }
+      if (impl->writer.isOpened()) break;
     }
     if (impl->writer.isOpened()) {
       impl->kind = Kind::video;
       impl->output = path;
-      impl->description = (ext == ".mp4" ? "MP4" : "AVI") + std::string(" video (") + code + ", " +
+      const std::string codec = code == "avc1" ? "H.264" : code;
+      impl->description = (ext == ".mp4" ? "MP4" : "AVI") + std::string(" video (") + codec + ", " +
                           fps_text.str() + " fps) at " + path;
       if (status) *status = Status::success();
       return std::unique_ptr<VideoSink>(new VideoSink(std::move(impl)));
@@ -194,7 +220,9 @@ Status VideoSink::write(const Image& frame) {
     return Status::error("video output '" + im.output + "': frame is " + std::to_string(frame.width) + "x" +
                          std::to_string(frame.height) + ", expected " + std::to_string(im.width) + "x" +
                          std::to_string(im.height));
-  if (im.kind == Kind::video) {
+  if (im.gif) {
+    if (Status s = im.gif->write(frame); !s) return s;
+  } else if (im.kind == Kind::video) {
     const cv::Mat rgb(frame.height, frame.width, CV_8UC3, const_cast<std::uint8_t*>(frame.rgb.data()));
     cv::cvtColor(rgb, im.bgr, cv::COLOR_RGB2BGR);
     try {
@@ -215,8 +243,21 @@ Status VideoSink::write(const Image& frame) {
 Status VideoSink::close() {
   if (!impl_ || impl_->closed) return Status::success();
   impl_->closed = true;
+  if (impl_->gif) return impl_->gif->close();
   if (impl_->kind == Kind::video) impl_->writer.release();
   return Status::success();
+}
+
+void VideoSink::abandon() {
+  if (!impl_ || impl_->closed) return;
+  impl_->closed = true;
+  std::error_code ec;
+  if (impl_->gif) {
+    impl_->gif.reset();  // the unfinished temporary file goes with it
+  } else if (impl_->kind == Kind::video) {
+    impl_->writer.release();
+    fs::remove(impl_->output, ec);
+  }
 }
 
 VideoSink::Kind VideoSink::kind() const { return impl_->kind; }

@@ -265,7 +265,7 @@ TEST(HostileArguments, AreRefusedUpFrontWithOneLineAndNoOutput) {
   // a directory where a TOML file belongs, and an animation's output directory not made for nothing
   const std::string anim = tmp("hostile_anim");
   fs::remove_all(anim);
-  const CliRun a = run("animate --script " + fs::temp_directory_path().string() + " -o " + anim);
+  const CliRun a = run("animate --script " + fs::temp_directory_path().string() + " -o " + anim + "/");
   EXPECT_EQ(a.code, 2) << a.output;
   EXPECT_NE(a.output.find("is a directory, not a TOML file"), std::string::npos) << a.output;
   EXPECT_FALSE(fs::exists(anim));
@@ -352,11 +352,11 @@ TEST(HostileFiles, StrictKeysIdsTimesNamesAndOutputs) {
   const std::string anim = tmp("hostile_times");
   fs::remove_all(anim);
   const std::string head = "[script]\nduration = 1.0\n[[event]]\nexpression = \"happiness\"\n";
-  expect_refused("animate --no-render --script " + write_file("t1.toml", head + "start = 0.1\napex = 0.3\nrelease = -5\n") + " -o " + anim,
+  expect_refused("animate --no-render --script " + write_file("t1.toml", head + "start = 0.1\napex = 0.3\nrelease = -5\n") + " -o " + anim + "/",
                  "release: -5 is out of range");
-  expect_refused("animate --no-render --script " + write_file("t2.toml", head + "start = 0.1\napex = 0.5\nend = 0.2\n") + " -o " + anim,
+  expect_refused("animate --no-render --script " + write_file("t2.toml", head + "start = 0.1\napex = 0.5\nend = 0.2\n") + " -o " + anim + "/",
                  "end needs a release");
-  expect_refused("animate --no-render --script " + write_file("t3.toml", head + "start = 1e308\n") + " -o " + anim,
+  expect_refused("animate --no-render --script " + write_file("t3.toml", head + "start = 1e308\n") + " -o " + anim + "/",
                  "start: 1e+308 is out of range");
   EXPECT_FALSE(fs::exists(anim));
   // batch: a NUL in a name, a bad view in the last still, an output directory that takes no files;
@@ -401,6 +401,11 @@ TEST(Typos, GetDidYouMean) {
       {"render --expression hapiness -o " + out, "unknown expression 'hapiness'; did you mean 'happiness'?"},
       {"render --muscle zygomatic_major=0.5 -o " + out, "did you mean 'zygomatic_major_left' or 'zygomatic_major_right'?"},
       {"render --muscle zygomatic_majr_left=0.5 -o " + out, "did you mean 'zygomatic_major_left'?"},
+      {"render --au 19 -o " + out, "unknown action unit 19; did you mean AU 18 (Lip pucker) or AU 20 (Lip stretcher)?"},
+      {"render --au 44 -o " + out, "did you mean AU 27 (Mouth stretch)?"},
+      {"render --au 43 -o " + out, "AU 43 has no actuator"},
+      {"render --muscle zygomatic_major_left=50 -o " + out, "contraction 50 is out of range [0, 1]"},
+      {"render --muscle zygomatic_major_left=x% -o " + out, "not a number (or a percentage, 50%)"},
   };
   for (const Case& c : cases) {
     SCOPED_TRACE(c.args);
@@ -410,6 +415,11 @@ TEST(Typos, GetDidYouMean) {
     EXPECT_EQ(lines(r.output), 1) << r.output;
     EXPECT_FALSE(fs::exists(out));
   }
+  // percentages are read as the panel reads them: 50% is 0.5, 150% emphasis is 1.5
+  const std::string a = tmp("percent_a.obj"), b = tmp("percent_b.obj");
+  ASSERT_EQ(run("equilibrium --muscle zygomatic_major_left=50% --expression happiness:150% --au 4:25% -o " + a).code, 0);
+  ASSERT_EQ(run("equilibrium --muscle zygomatic_major_left=0.5 --expression happiness:1.5 --au 4:0.25 -o " + b).code, 0);
+  EXPECT_EQ(run("compare " + a + " " + b + " --tol 0").code, 0);
   // the distance itself, and nothing suggested when nothing is near
   EXPECT_EQ(physface::edit_distance("kitten", "sitting"), 3u);
   EXPECT_EQ(physface::edit_distance("Render", "render"), 0u);

@@ -1,6 +1,8 @@
 // Stills, batches, animations and the demo from the command line.
 #include <gtest/gtest.h>
 
+#include <gif_lib.h>
+
 #include "support/cli.h"
 
 #include <array>
@@ -148,32 +150,113 @@ TEST(RenderCli, DebugViewsDraw) {
 TEST(AnimateCli, WritesAFrameEveryNStepsAndMeshesWithoutGl) {
   const std::string d = dir("anim");
   std::ofstream(d + "/s.toml") << "[script]\nduration = 0.4\nframe_every = 5\n[[event]]\nau = 12\nstart = 0.0\napex = 0.2\n";
-  const Out r = sh("animate --script " + d + "/s.toml --size 96x96 --meshes -o " + d + "/out");
+  const Out r = sh("animate --script " + d + "/s.toml --size 96x96 --meshes -o " + d + "/out/");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_TRUE(fs::exists(d + "/out/frame_000004.png"));  // 20 steps / 5 + the first frame
   EXPECT_TRUE(fs::exists(d + "/out/frame_000004.obj"));
   EXPECT_FALSE(fs::exists(d + "/out/frame_000005.png"));
-  const Out m = sh("animate --script " + d + "/s.toml --no-render -o " + d + "/meshes");
+  const Out m = sh("animate --script " + d + "/s.toml --no-render -o " + d + "/meshes/");
   ASSERT_EQ(m.code, 0) << m.output;
   EXPECT_TRUE(fs::exists(d + "/meshes/frame_000004.obj"));
   EXPECT_FALSE(fs::exists(d + "/meshes/frame_000000.png"));
   // frame_every counts steps of the scene's sim.dt: the refined face (dt / 4) gives the same frames
-  const Out f = sh("animate --script " + d + "/s.toml --no-render --set scene.refine=1 -o " + d + "/fine");
+  const Out f = sh("animate --script " + d + "/s.toml --no-render --set scene.refine=1 -o " + d + "/fine/");
   ASSERT_EQ(f.code, 0) << f.output;
   EXPECT_TRUE(fs::exists(d + "/fine/frame_000004.obj"));
   EXPECT_FALSE(fs::exists(d + "/fine/frame_000005.obj"));
-  // an unknown video format is refused, not made into a directory of frames; the case of .MP4 does not matter
-  const Out gif = sh("animate --script " + d + "/s.toml -o " + d + "/clip.gif");
-  EXPECT_EQ(gif.code, 2) << gif.output;
-  EXPECT_NE(gif.output.find("'.gif' is not a format animate writes"), std::string::npos) << gif.output;
-  EXPECT_FALSE(fs::exists(d + "/clip.gif"));
+  // an unknown format, or a name without an extension, is refused, not made into a directory of
+  // frames; the case of .MP4 does not matter
+  const Out webm = sh("animate --script " + d + "/s.toml -o " + d + "/clip.webm");
+  EXPECT_EQ(webm.code, 2) << webm.output;
+  EXPECT_NE(webm.output.find("'.webm' is not a format animate writes"), std::string::npos) << webm.output;
+  EXPECT_FALSE(fs::exists(d + "/clip.webm"));
+  const Out bare = sh("animate --script " + d + "/s.toml -o " + d + "/frames");
+  EXPECT_EQ(bare.code, 2) << bare.output;
+  EXPECT_NE(bare.output.find("no extension"), std::string::npos) << bare.output;
+  EXPECT_NE(bare.output.find("frames/) for PNG frames"), std::string::npos) << bare.output;
+  EXPECT_FALSE(fs::exists(d + "/frames"));
   const Out upper = sh("animate --script " + d + "/s.toml --size 64x64 -o " + d + "/clip.MP4");
   EXPECT_EQ(upper.code, 0) << upper.output;
   EXPECT_TRUE(fs::is_regular_file(d + "/clip.MP4"));
   std::ofstream(d + "/bad.toml") << "[script]\nduration = 1.0\n[[event]]\nmuscle = \"no_such\"\n";
-  const Out b = sh("animate --script " + d + "/bad.toml -o " + d + "/x");
+  const Out b = sh("animate --script " + d + "/bad.toml -o " + d + "/x/");
   EXPECT_EQ(b.code, 2);
   EXPECT_NE(b.output.find("bad.toml:3"), std::string::npos) << b.output;
+}
+
+// the MP4's H.264 profile (its avcC box): 66, 77 and 100 (baseline, main, high) code 4:2:0 only,
+// the yuv420p browsers play; -1 if there is no avcC
+int h264_profile(const std::string& path) {
+  const std::string b = bytes(path);
+  const auto at = b.find("avcC");
+  return at == std::string::npos || at + 6 >= b.size() ? -1 : static_cast<unsigned char>(b[at + 5]);
+}
+
+// the GIF's frame delays in 1/100 s (giflib)
+std::vector<int> gif_delays(const std::string& path) {
+  int error = 0;
+  GifFileType* g = DGifOpenFileName(path.c_str(), &error);
+  std::vector<int> delays;
+  if (!g) return delays;
+  if (DGifSlurp(g) == GIF_OK)
+    for (int k = 0; k < g->ImageCount; ++k) {
+      GraphicsControlBlock gcb;
+      delays.push_back(DGifSavedExtensionToGCB(g, k, &gcb) == GIF_OK ? gcb.DelayTime : -1);
+    }
+  DGifCloseFile(g, &error);
+  return delays;
+}
+
+TEST(AnimateCli, ClipsPlayInRealTimeAsH264AndGifWithSpeedForSlowMotion) {
+  const std::string d = dir("anim_video");
+  // 0.4 s; a frame every 5 steps of dt 0.02 = 0.1 s: 10 frames/s is the script's real time
+  std::ofstream(d + "/s.toml") << "[script]\nduration = 0.4\nframe_every = 5\n[[event]]\nau = 12\nstart = 0.0\napex = 0.2\n";
+  const Out mp4 = sh("animate --script " + d + "/s.toml --size 64x64 -o " + d + "/clip.mp4");
+  ASSERT_EQ(mp4.code, 0) << mp4.output;
+  EXPECT_NE(mp4.output.find("H.264"), std::string::npos) << mp4.output;
+  EXPECT_NE(mp4.output.find("5 frames at 10.00 frames/s play 0.50 s, real time"), std::string::npos) << mp4.output;
+  const int profile = h264_profile(d + "/clip.mp4");
+  EXPECT_TRUE(profile == 66 || profile == 77 || profile == 100) << "H.264 profile " << profile;
+  // --fps sets the rate, not the speed: 25 frames/s sample every 0.04 s of the same 0.4 s
+  const Out fast = sh("animate --script " + d + "/s.toml --size 64x64 --fps 25 -o " + d + "/clip25.mp4");
+  ASSERT_EQ(fast.code, 0) << fast.output;
+  EXPECT_NE(fast.output.find("11 frames at 25.00 frames/s play 0.44 s, real time"), std::string::npos) << fast.output;
+  // GIF: 30 frames/s is 3.33 hundredths a frame, so the delays alternate and keep the total
+  const Out gif = sh("animate --script " + d + "/s.toml --size 48x48 --fps 30 -o " + d + "/clip.GIF");
+  ASSERT_EQ(gif.code, 0) << gif.output;
+  EXPECT_NE(gif.output.find("animated GIF"), std::string::npos) << gif.output;
+  const std::vector<int> delays = gif_delays(d + "/clip.GIF");
+  ASSERT_EQ(delays.size(), 13u);  // t = 0, 1/30, ..., 12/30 <= 0.4
+  int total = 0;
+  for (int x : delays) {
+    EXPECT_TRUE(x == 3 || x == 4) << x;
+    total += x;
+  }
+  EXPECT_EQ(total, 43);  // 13 frames / 30 per second, in hundredths
+  // slow motion: half speed takes twice the frames at the same rate
+  const Out slow = sh("animate --script " + d + "/s.toml --size 48x48 --speed 0.5 -o " + d + "/slow.gif");
+  ASSERT_EQ(slow.code, 0) << slow.output;
+  EXPECT_NE(slow.output.find("slow motion x0.5"), std::string::npos) << slow.output;
+  EXPECT_EQ(gif_delays(d + "/slow.gif").size(), 9u);  // 0.4 s at 0.05 s of script per frame, both ends
+  // quasi-static takes the same rate and speed
+  const Out qs = sh("animate --script " + d + "/s.toml --dynamics quasi-static --fps 10 --speed 2 --no-render -o " + d + "/qs/");
+  ASSERT_EQ(qs.code, 0) << qs.output;
+  EXPECT_TRUE(fs::exists(d + "/qs/frame_000002.obj"));  // t = 0, 0.2, 0.4
+  EXPECT_FALSE(fs::exists(d + "/qs/frame_000003.obj"));
+  // a run the watchdog stops leaves no partial clip
+  std::ofstream(d + "/div.toml") << "[script]\nduration = 600.0\nframe_every = 5\n[[event]]\nexpression = \"surprise\"\n"
+                                    "start = 0.0\napex = 0.2\n";
+  for (const char* clip : {"/div.gif", "/div.mp4"}) {
+    const Out div = sh("animate --script " + d + "/div.toml --dt 5 --size 48x48 -o " + d + clip);
+    EXPECT_EQ(div.code, 3) << div.output;
+    EXPECT_NE(div.output.find("diverged"), std::string::npos) << div.output;
+    EXPECT_FALSE(fs::exists(d + clip)) << clip;
+  }
+  for (const std::string bad : {"--speed 0", "--speed 101", "--fps 300"}) {
+    const Out r = sh("animate --script " + d + "/s.toml " + bad + " -o " + d + "/bad.gif");
+    EXPECT_EQ(r.code, 2) << bad << r.output;
+    EXPECT_FALSE(fs::exists(d + "/bad.gif")) << bad;
+  }
 }
 
 // quasi-static: a frame every 1/fps of the script's time, each the equilibrium at its time, so the
@@ -181,7 +264,7 @@ TEST(AnimateCli, WritesAFrameEveryNStepsAndMeshesWithoutGl) {
 TEST(AnimateCli, QuasiStaticFramesAreEquilibriaAtTheirTimes) {
   const std::string d = dir("anim_qs");
   std::ofstream(d + "/s.toml") << "[script]\nduration = 0.4\nframe_every = 5\n[[event]]\nau = 12\nstart = 0.0\napex = 0.2\n";
-  const Out r = sh("animate --script " + d + "/s.toml --dynamics quasi-static --fps 10 --no-render -o " + d + "/out");
+  const Out r = sh("animate --script " + d + "/s.toml --dynamics quasi-static --fps 10 --no-render -o " + d + "/out/");
   ASSERT_EQ(r.code, 0) << r.output;
   EXPECT_NE(r.output.find("5 frames at 10 frames/s"), std::string::npos) << r.output;  // t = 0, 0.1, ..., 0.4
   EXPECT_TRUE(fs::exists(d + "/out/frame_000004.obj"));
@@ -194,7 +277,7 @@ TEST(AnimateCli, QuasiStaticFramesAreEquilibriaAtTheirTimes) {
   ASSERT_EQ(sh("equilibrium --au 12 -o " + d + "/au12.obj").code, 0);
   EXPECT_EQ(sh("compare " + d + "/out/frame_000002.obj " + d + "/au12.obj --tol 0.15").code, 0);
   // the paper's dynamics lag the script: after the apex the tissue is still moving
-  const Out dyn = sh("animate --script " + d + "/s.toml --no-render -o " + d + "/dyn");
+  const Out dyn = sh("animate --script " + d + "/s.toml --no-render -o " + d + "/dyn/");
   ASSERT_EQ(dyn.code, 0) << dyn.output;
   EXPECT_EQ(sh("compare " + d + "/dyn/frame_000002.obj " + d + "/dyn/frame_000004.obj --tol 1e-2").code, 1);
 }

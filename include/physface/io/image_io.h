@@ -42,6 +42,9 @@ class VideoSink {
   Status write(const Image& frame);
   /// Finishes the file (also done by the destructor). Further writes fail.
   Status close();
+  /// Stops and removes what was written (a video or GIF file; PNG frames stay): a run that fails
+  /// part-way leaves no partial clip.
+  void abandon();
 
   Kind kind() const;
   /// The video file or the frame directory actually written.
