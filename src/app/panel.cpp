@@ -656,9 +656,17 @@ std::string TerminalMenu::prompt() const {
   const World& w = panel_.world();
   const std::size_t stage = answers_.size();
   switch (choice_) {
-    case 1:
-      return stage == 0 ? "muscle (name, or 1.." + std::to_string(w.rig.n_muscles()) + " from 4)> "
-                        : "contraction of " + answers_[0] + " (0..1 or 0%..100%)> ";
+    case 1: {
+      if (stage == 0)
+        return "muscle: a name, or its number 1.." + std::to_string(w.rig.n_muscles()) + " (choice 4 lists them)> ";
+      // the muscle by name, also when it was given by number
+      std::string name = answers_[0];
+      if (!name.empty() && name.size() < 4 && std::all_of(name.begin(), name.end(), [](char c) { return c >= '0' && c <= '9'; })) {
+        const int number = std::stoi(name);
+        if (number >= 1 && number <= w.rig.n_muscles()) name = w.rig.names[static_cast<std::size_t>(number - 1)];
+      }
+      return "contraction of " + name + " (0..1 or 0%..100%)> ";
+    }
     case 2:
       return "jaw degrees (" + num(w.rig.jaw.min_deg) + ".." + num(w.rig.jaw.max_deg) + ")> ";
     case 3:
@@ -671,8 +679,64 @@ std::string TerminalMenu::prompt() const {
   }
 }
 
+std::string TerminalMenu::status_line() {
+  const World& w = panel_.world();
+  std::ostringstream s;
+  const Controls& t = panel_.target();
+  int contracted = 0;
+  for (Real c : t.contraction) contracted += c > 0;
+  if (panel_.diverged()) {
+    s << "DIVERGED (type reset)";
+  } else {
+    if (panel_.quasi_static()) s << "quasi-static, ";
+    else s << "t = " << fixed(panel_.state().t, 2) << " s, ";
+    const Residual r = panel_.live_residual();
+    s << (panel_.live_settled() ? "at the pose" : "on its way to the pose") << " (residual " << sci(r.max_force) << ")";
+  }
+  s << "; " << contracted << (contracted == 1 ? " muscle" : " muscles") << " contracted";
+  if (w.rig.jaw.enabled) s << ", jaw " << fixed(t.jaw_deg, 1) << " deg";
+  if (!panel_.active_expression().empty()) s << ", " << panel_.active_expression() << " x" << num(panel_.emphasis());
+  return s.str();
+}
+
+std::string TerminalMenu::overview() const {
+  const World& w = panel_.world();
+  const Controls& t = panel_.target();
+  std::ostringstream s;
+  constexpr int kWidth = 20;
+  auto bar = [&](const std::string& name, Real fraction, const std::string& value) {
+    const int filled = static_cast<int>(std::lround(std::clamp<Real>(fraction, 0, 1) * kWidth));
+    s << "  " << std::left << std::setw(34) << name << std::right << std::string(static_cast<std::size_t>(filled), '#')
+      << std::string(static_cast<std::size_t>(kWidth - filled), '.') << " " << value << "\n";
+  };
+  for (Index i = 0; i < w.rig.n_muscles(); ++i) {
+    const Real c = t.contraction[static_cast<std::size_t>(i)];
+    if (c > 0) bar(w.rig.names[static_cast<std::size_t>(i)], c, fixed(c, 2));
+  }
+  if (w.rig.jaw.enabled && t.jaw_deg != 0)
+    bar("jaw (degrees)", (t.jaw_deg - w.rig.jaw.min_deg) / std::max<Real>(w.rig.jaw.max_deg - w.rig.jaw.min_deg, 1e-9),
+        fixed(t.jaw_deg, 1));
+  std::string text = s.str();
+  if (text.empty()) return "  (no muscle contracted: the neutral face)";
+  text.pop_back();
+  return text;
+}
+
+void TerminalMenu::catch_up() {
+  // to the pose the controls say, within the budget: the menu has no frames to show on the way
+  for (int done = 0; done < kCatchUpSteps && !panel_.paused() && !panel_.diverged() && !panel_.live_settled();) {
+    const int n = panel_.advance(panel_.quasi_static() ? 200 : 100);
+    if (n <= 0) break;
+    done += n;
+  }
+}
+
 PanelReply TerminalMenu::run(const std::string& command) {
   PanelReply r = panel_.execute(command);
+  const std::vector<std::string> words = split_words(command);
+  const std::string first = words.empty() ? "" : lower(words[0]);
+  // interactive: the pose before the next prompt and before a snapshot of it
+  if (interactive_ && r.ok && !r.quit && first != "frames" && first != "status") catch_up();
   for (const SaveJob& job : panel_.take_jobs()) {
     const PanelReply s = saver_.run(job);
     r.ok = r.ok && s.ok;
@@ -681,6 +745,10 @@ PanelReply TerminalMenu::run(const std::string& command) {
   if (!r.ok) ++failures_;
   if (!interactive_ && !trim(command).empty() && trim(command)[0] != '#')
     r.text = "> " + printable(trim(command), 200) + (r.text.empty() ? "" : "\n" + r.text);
+  if (interactive_ && !r.quit && !trim(command).empty()) {
+    if (first == "list") r.text += "\n" + overview();
+    r.text += (r.text.empty() ? "" : "\n") + std::string("[") + status_line() + "]";
+  }
   return r;
 }
 

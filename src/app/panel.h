@@ -164,10 +164,19 @@ class ControlPanel {
 /// The numbered terminal menu in the spirit of the original: choices 1..9 and 0 lead through
 /// prompts to panel commands; any panel command may also be typed directly. Saves run at once
 /// through the Saver. Output goes to the returned text; nothing here touches a terminal.
+/// Interactive, the simulation catches up with every command before the next prompt (to the pose,
+/// within a budget of kCatchUpSteps steps or solver iterations), so what `snapshot` saves and the
+/// status line show is the pose the controls say, and each reply ends with that status line.
 class TerminalMenu {
  public:
-  /// `interactive`: show the menu and the prompts (--tui); off for --script (echo commands).
+  static constexpr int kCatchUpSteps = 20000;
+  /// `interactive`: show the menu and the prompts (--tui); off for --script (echo commands, and the
+  /// simulation advances only on `frames`, as a script says).
   TerminalMenu(ControlPanel& panel, Saver& saver, bool interactive);
+  /// "t = 40.20 s, at the pose (residual 3e-07); 4 muscles contracted, jaw 4.0 deg, happiness x1"
+  std::string status_line();
+  /// The contracted muscles as bars: "  zygomatic_major_left   ##########.......... 0.50".
+  std::string overview() const;
   /// The greeting and the menu.
   std::string banner() const;
   std::string menu() const;
@@ -181,6 +190,7 @@ class TerminalMenu {
  private:
   PanelReply run(const std::string& command);
   PanelReply back_to_menu(PanelReply r);
+  void catch_up();
   ControlPanel& panel_;
   Saver& saver_;
   bool interactive_;

@@ -421,6 +421,52 @@ TEST(PanelMenu, NumberedChoicesPromptAndWrongInputReturnsToTheMenu) {
   EXPECT_EQ(m.failures(), 2);
 }
 
+TEST(PanelMenu, TheMenuCatchesUpWithEachCommandAndShowsWhereItIs) {
+  const World& w = face_world();
+  const std::string dir = test_dir();
+  PanelOptions po;
+  po.quasi_static = true;  // the command's default
+  ControlPanel p(w, po);
+  ASSERT_TRUE(p.execute("folder " + dir).ok);
+  RecordingDraw draw;
+  Saver saver(w, draw.fn());
+  TerminalMenu m(p, saver, true);
+  // a command, and the pose it asks for is reached before the next prompt, with a status line
+  PanelReply r = m.feed("expression happiness");
+  ASSERT_TRUE(r.ok) << r.text;
+  EXPECT_TRUE(p.live_settled());
+  EXPECT_NE(r.text.find("[quasi-static, at the pose"), std::string::npos) << r.text;
+  EXPECT_NE(r.text.find("happiness x1]"), std::string::npos) << r.text;
+  // the prompt names a muscle given by its number
+  m.feed("1");
+  m.feed("5");
+  EXPECT_EQ(m.prompt(), "contraction of " + w.rig.names[4] + " (0..1 or 0%..100%)> ");
+  r = m.feed("0.6");
+  EXPECT_TRUE(r.ok) << r.text;
+  EXPECT_TRUE(p.live_settled());
+  // the overview: one bar per contracted muscle
+  r = m.feed("4");
+  EXPECT_NE(r.text.find(w.rig.names[4]), std::string::npos) << r.text;
+  EXPECT_NE(r.text.find("############........ 0.60"), std::string::npos) << r.text;
+  // a snapshot is the pose the controls say: the caught-up live state, an equilibrium of them (warm
+  // from the last pose it may be a neighbour of the still's, settled from rest: docs/animation.md)
+  ASSERT_TRUE(m.feed("snapshot").ok);
+  ASSERT_EQ(draw.states.size(), 1u);
+  EXPECT_EQ(surface_positions(w.model, draw.states[0]), surface_positions(w.model, p.state()));
+  EXPECT_LT(p.live_residual().max_force, 1e-3);
+  SettleResult still;
+  ASSERT_TRUE(settle(w, p.request(), &still).ok);
+  const Real d = (surface_positions(w.model, draw.states[0]) - surface_positions(w.model, still.state)).colwise().norm().maxCoeff();
+  std::printf("snapshot after the menu's catch-up: %.4f cm from the still\n", d);
+  EXPECT_LT(d, 0.3) << "cm between the snapshot and the still";
+  // a script (not interactive) advances only on frames, as it says
+  ControlPanel q(w, po);
+  TerminalMenu script(q, saver, false);
+  r = script.feed("expression surprise");
+  EXPECT_FALSE(q.live_settled());
+  EXPECT_EQ(r.text.find("[quasi-static"), std::string::npos) << r.text;
+}
+
 TEST(PanelMenu, BoundedLinesSurviveLongLinesNulAndMissingNewline) {
   std::string input = std::string(10000, 'y') + "\nmuXscle\r\nlast";
   input[10000 + 3] = '\0';
