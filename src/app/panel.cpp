@@ -630,6 +630,42 @@ PanelReply ControlPanel::status() {
 // ---------------------------------------------------------------------------------------------
 // TerminalMenu
 
+PanelKey panel_key(int code) {
+  if (code < 0) return PanelKey::none;
+  // the arrows in each backend's codes: GTK keysyms, Qt key codes, Windows virtual keys << 16
+  switch (code) {
+    case 0xFF51: case 0x01000012: case 0x250000: return PanelKey::orbit_left;
+    case 0xFF53: case 0x01000014: case 0x270000: return PanelKey::orbit_right;
+    case 0xFF52: case 0x01000013: case 0x260000: return PanelKey::orbit_up;
+    case 0xFF54: case 0x01000015: case 0x280000: return PanelKey::orbit_down;
+    case 0x01000000: return PanelKey::quit;  // Qt's Escape
+    default: break;
+  }
+  if (code > 0xFF) return PanelKey::none;  // another special key (or one with modifiers)
+  switch (code) {
+    case 'q': case 27: return PanelKey::quit;
+    case ' ': return PanelKey::toggle;
+    case 'r': return PanelKey::reset;
+    case 'n': case '0': return PanelKey::neutral;
+    case 's': return PanelKey::still;
+    case 'm': return PanelKey::mesh;
+    case 'c': return PanelKey::snapshot;
+    case 'f': return PanelKey::frontal;
+    case 'o': return PanelKey::oblique;
+    case 'h': return PanelKey::help;
+    case 'l': return PanelKey::symmetric;
+    case '+': case '=': return PanelKey::emphasis_up;
+    case '-': return PanelKey::emphasis_down;
+    case 'a': return PanelKey::orbit_left;
+    case 'd': return PanelKey::orbit_right;
+    case 'w': return PanelKey::orbit_up;
+    case 'x': return PanelKey::orbit_down;
+    default: break;
+  }
+  if (code >= '1' && code <= '6') return static_cast<PanelKey>(static_cast<int>(PanelKey::expression_1) + (code - '1'));
+  return PanelKey::none;
+}
+
 TerminalMenu::TerminalMenu(ControlPanel& panel, Saver& saver, bool interactive)
     : panel_(panel), saver_(saver), interactive_(interactive) {}
 

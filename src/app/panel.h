@@ -200,6 +200,17 @@ class TerminalMenu {
   int failures_ = 0;
 };
 
+/// What a key pressed in the panel's window asks for. OpenCV's waitKeyEx reports the backend's own
+/// codes: GTK keysyms for the arrows (0xFF51..0xFF54), Qt key codes with the HighGUI Qt backend
+/// that Debian's OpenCV uses (Qt::Key_Left..Key_Down, 0x01000012..0x01000015), Windows virtual keys
+/// shifted by 16 bits. Letters and digits come as their characters.
+enum class PanelKey {
+  none, quit, toggle, reset, neutral, still, mesh, snapshot, frontal, oblique, help, symmetric,
+  emphasis_up, emphasis_down, orbit_left, orbit_right, orbit_up, orbit_down,
+  expression_1, expression_2, expression_3, expression_4, expression_5, expression_6
+};
+PanelKey panel_key(int code);
+
 /// Reads one line of at most max_len characters (the rest of a longer line is discarded and
 /// *too_long set). Strips "\r\n". False at end of input with nothing read.
 bool read_bounded_line(std::istream& in, std::string* line, std::size_t max_len, bool* too_long);

@@ -5,6 +5,7 @@
 // frame period. Stills and meshes settle from rest in a worker thread with its own FaceView
 // (a Renderer per thread), so settling never blocks the window.
 #include "app/panel_gui.h"
+#include "app/qt_key_tap.h"
 
 #include <algorithm>
 #include <atomic>
@@ -353,33 +354,31 @@ void PanelWindow::face_mouse(int event, int x, int y, int flags) {
 }
 
 void PanelWindow::handle_key(int key) {
-  if (key < 0) return;
-  const int k = key & 0xFFFF;
-  switch (k) {
-    case 'q': case 27: command("quit", false); return;
-    case ' ': command("toggle", false); return;
-    case 'r': command("reset", false); return;
-    case 'n': case '0': command("neutral", false); return;
-    case 's': command("still", false); return;
-    case 'm': command("mesh", false); return;
-    case 'c': command("snapshot", false); return;
-    case 'f': command("view frontal", false); return;
-    case 'o': command("view oblique", false); return;
-    case 'h': help_ = !help_; return;
-    case 'l': command(panel_.symmetric() ? "symmetric off" : "symmetric on", false); return;
-    case '+': case '=': command("emphasis " + std::to_string(std::min(200, emphasis_pos_ + 10)) + "%", false); return;
-    case '-': command("emphasis " + std::to_string(std::max(0, emphasis_pos_ - 10)) + "%", false); return;
+  switch (panel_key(key)) {
+    case PanelKey::none: return;
+    case PanelKey::quit: command("quit", false); return;
+    case PanelKey::toggle: command("toggle", false); return;
+    case PanelKey::reset: command("reset", false); return;
+    case PanelKey::neutral: command("neutral", false); return;
+    case PanelKey::still: command("still", false); return;
+    case PanelKey::mesh: command("mesh", false); return;
+    case PanelKey::snapshot: command("snapshot", false); return;
+    case PanelKey::frontal: command("view frontal", false); return;
+    case PanelKey::oblique: command("view oblique", false); return;
+    case PanelKey::help: help_ = !help_; return;
+    case PanelKey::symmetric: command(panel_.symmetric() ? "symmetric off" : "symmetric on", false); return;
+    case PanelKey::emphasis_up: command("emphasis " + std::to_string(std::min(200, emphasis_pos_ + 10)) + "%", false); return;
+    case PanelKey::emphasis_down: command("emphasis " + std::to_string(std::max(0, emphasis_pos_ - 10)) + "%", false); return;
     // orbit: a/d or left/right arrows turn, w/x or up/down arrows tilt (5 degrees)
-    case 'a': case 0xFF51: panel_.execute("orbit 5 0"); return;
-    case 'd': case 0xFF53: panel_.execute("orbit -5 0"); return;
-    case 'w': case 0xFF52: panel_.execute("orbit 0 5"); return;
-    case 'x': case 0xFF54: panel_.execute("orbit 0 -5"); return;
+    case PanelKey::orbit_left: panel_.execute("orbit 5 0"); return;
+    case PanelKey::orbit_right: panel_.execute("orbit -5 0"); return;
+    case PanelKey::orbit_up: panel_.execute("orbit 0 5"); return;
+    case PanelKey::orbit_down: panel_.execute("orbit 0 -5"); return;
     default: break;
   }
-  if (k >= '1' && k <= '6') {
-    static const char* const names[] = {"happiness", "sadness", "surprise", "anger", "fear", "disgust"};
-    command(std::string("expression ") + names[k - '1'], false);
-  }
+  static const char* const names[] = {"happiness", "sadness", "surprise", "anger", "fear", "disgust"};
+  const int e = static_cast<int>(panel_key(key)) - static_cast<int>(PanelKey::expression_1);
+  if (e >= 0 && e < 6) command(std::string("expression ") + names[e], false);
 }
 
 void PanelWindow::layout_buttons() {
@@ -433,6 +432,7 @@ void PanelWindow::draw_buttons() {
 void PanelWindow::build_windows() {
   cv::namedWindow(kFaceWindow, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
   cv::namedWindow(kControlsWindow, cv::WINDOW_AUTOSIZE | cv::WINDOW_GUI_NORMAL);
+  install_qt_arrow_tap();  // Qt's image view and sliders would keep the arrow keys
   layout_buttons();
   draw_buttons();
   const JawSpec& jaw = world_.rig.jaw;
@@ -635,6 +635,7 @@ int PanelWindow::run() {
     const double spent = ms_since(tick);
     const int wait = std::max(1, static_cast<int>(period_ms - spent));
     handle_key(cv::waitKeyEx(wait));
+    for (int arrow : take_qt_arrows()) handle_key(arrow);
     if (panel_.view_version() != view_before) need_draw = true;
     if (cv::getWindowProperty(kFaceWindow, cv::WND_PROP_VISIBLE) < 1) {
       if (!quitting_) note("window closed", false);
@@ -670,6 +671,8 @@ int PanelWindow::run() {
     s << "; control change to frame: median " << fixed(l[l.size() / 2], 1) << " ms, mean " << fixed(mean, 1)
       << " ms, max " << fixed(l.back(), 1) << " ms over " << l.size() << " changes";
   }
+  const std::string controls = panel_.request_options();
+  s << "; at the end: view " << panel_.view() << ", controls " << (controls.empty() ? "neutral" : controls);
   std::cout << s.str() << "\n" << std::flush;
   return opt_.strict && failures_ > 0 ? 1 : 0;
 }

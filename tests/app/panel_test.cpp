@@ -467,6 +467,28 @@ TEST(PanelMenu, TheMenuCatchesUpWithEachCommandAndShowsWhereItIs) {
   EXPECT_EQ(r.text.find("[quasi-static"), std::string::npos) << r.text;
 }
 
+TEST(PanelKeys, ArrowsOrbitInTheQtGtkAndWindowsCodes) {
+  // Debian's HighGUI is the Qt backend: its arrows are Qt::Key_Left.. (0x01000012..), which the
+  // window once ignored, matching only GTK's keysyms
+  EXPECT_EQ(panel_key(0x01000012), PanelKey::orbit_left);
+  EXPECT_EQ(panel_key(0x01000013), PanelKey::orbit_up);
+  EXPECT_EQ(panel_key(0x01000014), PanelKey::orbit_right);
+  EXPECT_EQ(panel_key(0x01000015), PanelKey::orbit_down);
+  EXPECT_EQ(panel_key(0xFF51), PanelKey::orbit_left);
+  EXPECT_EQ(panel_key(0xFF54), PanelKey::orbit_down);
+  EXPECT_EQ(panel_key(0x250000), PanelKey::orbit_left);
+  EXPECT_EQ(panel_key(0x01000000), PanelKey::quit);  // Qt's Escape
+  EXPECT_EQ(panel_key(27), PanelKey::quit);
+  EXPECT_EQ(panel_key('a'), PanelKey::orbit_left);
+  EXPECT_EQ(panel_key('3'), PanelKey::expression_3);
+  EXPECT_EQ(panel_key('s'), PanelKey::still);
+  EXPECT_EQ(panel_key(-1), PanelKey::none);
+  EXPECT_EQ(panel_key('z'), PanelKey::none);
+  // a code whose low 16 bits look like a letter is not that letter (0x01000061 is no 'a')
+  EXPECT_EQ(panel_key(0x01000061), PanelKey::none);
+  EXPECT_EQ(panel_key(0x01000071), PanelKey::none);
+}
+
 TEST(PanelMenu, BoundedLinesSurviveLongLinesNulAndMissingNewline) {
   std::string input = std::string(10000, 'y') + "\nmuXscle\r\nlast";
   input[10000 + 3] = '\0';
@@ -588,6 +610,31 @@ std::string gui_prefix() {
 bool gui_available() {
   const char* d = std::getenv("DISPLAY");
   return (d && *d) || std::system("command -v xvfb-run > /dev/null 2>&1") == 0;
+}
+
+TEST(PanelGui, ArrowKeysOrbitUnderTheQtBackendFromEitherWindow) {
+  // HighGUI's Qt image view scrolled on the arrows and kept them, and a focused slider of the
+  // controls window moved on them instead of the view
+  if (!gui_available()) GTEST_SKIP() << "no $DISPLAY and no xvfb-run";
+  if (std::system("command -v xdotool > /dev/null 2>&1") != 0) GTEST_SKIP() << "no xdotool (scripts/setup installs it)";
+  const std::string dir = test_dir();
+  write_file(dir + "/keys.sh",
+             "#!/bin/bash\n"
+             "\"$1\" panel --quit-after 60 -o \"$2\" > \"$2/out.txt\" 2>&1 &\n"
+             "pid=$!\n"
+             "face=$(xdotool search --sync --name '^physface panel$' | head -1)\n"
+             "controls=$(xdotool search --sync --name '^physface controls$' | head -1)\n"
+             "sleep 3\n"
+             "xdotool windowfocus --sync $face; xdotool mousemove --window $face 200 200 click 1; sleep 0.5\n"
+             "xdotool key --window $face Left Left; sleep 0.5\n"
+             "xdotool windowfocus --sync $controls; sleep 0.3; xdotool key Right; sleep 0.5\n"
+             "xdotool windowfocus --sync $face; xdotool key --window $face q\n"
+             "wait $pid\n");
+  const CliRun r = run_shell("timeout 120 " + gui_prefix() + "bash " + dir + "/keys.sh " + PHYSFACE_BINARY + " " + dir);
+  const std::string out = read_file(dir + "/out.txt");
+  ASSERT_NE(out.find("frames/s displayed"), std::string::npos) << r.output << out;
+  // two Lefts turn 5 degrees each, the Right in the controls window turns back 5: no slider moved
+  EXPECT_NE(out.find("at the end: view 5,0, controls neutral"), std::string::npos) << out;
 }
 
 TEST(PanelGui, ScriptedWindowRendersSavesAndQuits) {
