@@ -5,7 +5,7 @@ include(GoogleTest)
 file(GLOB_RECURSE TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(physface_tests ${TEST_SOURCES})
 target_include_directories(physface_tests PRIVATE ${CMAKE_SOURCE_DIR}/src ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(physface_tests PRIVATE physface_session physface_core physface_io physface_render physface_analysis
+target_link_libraries(physface_tests PRIVATE physface_view physface_session physface_core physface_io physface_render physface_analysis
   GTest::gtest GTest::gtest_main ${OpenCV_LIBS} nlohmann_json::nlohmann_json assimp::assimp GIF::GIF)
 target_compile_definitions(physface_tests PRIVATE
   PHYSFACE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"

@@ -1,6 +1,7 @@
 // The control panel's state machine, the save jobs and the numbered terminal menu. No window,
 // no GL context: the front ends (panel_gui.cpp, cmd_panel.cpp) and the tests drive it.
 #include "app/panel.h"
+#include "app/output_files.h"
 
 #include <unistd.h>
 
@@ -104,7 +105,7 @@ std::string partner_name(const std::string& name) {
 
 const char* const kCommands =
     "muscle, jaw, expression, emphasis, neutral, list, status, frames, pause, resume, reset, view, orbit, "
-    "folder, still, mesh, snapshot, symmetric, sync, help, quit";
+    "folder, still, mesh, snapshot, symmetric, key, keys, unkey, take, sync, help, quit";
 
 }  // namespace
 
@@ -348,6 +349,9 @@ std::string ControlPanel::help_text() const {
     << "  mesh [FILE.obj]        settle as physface equilibrium does, save the epidermis (.obj .ply .stl)\n"
     << "  snapshot [FILE.png]    save the live state as it is now, not settled\n"
     << "  symmetric on|off       setting one side's muscle sets its partner too\n"
+    << "  key [SECONDS]          key the current controls at a time of the take (default: 1 s after the last key)\n"
+    << "  keys | unkey [SECONDS] list the take's keys | remove the last key (or the one at SECONDS)\n"
+    << "  take [FILE.toml]       save the take as an animation script: physface animate plays it back\n"
     << "  sync                   wait until the saves in progress are written\n"
     << "  help                   this list;  quit  ends the session (after pending saves)";
   return s.str();
@@ -388,6 +392,10 @@ PanelReply ControlPanel::execute(const std::string& raw) {
   if (cmd == "mesh") return cmd_save(SaveJob::Kind::mesh, args);
   if (cmd == "snapshot") return cmd_save(SaveJob::Kind::snapshot, args);
   if (cmd == "symmetric") return cmd_symmetric(args);
+  if (cmd == "key") return cmd_key(args);
+  if (cmd == "keys" && args.empty()) return list_keys();
+  if (cmd == "unkey") return cmd_unkey(args);
+  if (cmd == "take") return cmd_take(args);
   if (cmd == "sync" && args.empty()) return ok("");
   if ((cmd == "help" || cmd == "h" || cmd == "?") && args.empty()) return ok(help_text());
   if ((cmd == "quit" || cmd == "exit" || cmd == "q") && args.empty()) return {true, true, "bye"};
@@ -564,6 +572,106 @@ Status ControlPanel::resolve_path(const std::string& name, const std::string& st
   return Status::success();
 }
 
+PanelReply ControlPanel::cmd_key(const std::vector<std::string>& a) {
+  if (a.size() > 1) return bad("usage: key [SECONDS]");
+  Real t = keys_.empty() ? 0.0 : keys_.back().time + 1.0;
+  if (!a.empty() && (!parse_real(a[0], &t) || t < 0 || t > 3600))
+    return bad("key: '" + printable(a[0], 20) + "' is not a time in 0..3600 seconds");
+  Key k{t, target_};
+  auto at = std::lower_bound(keys_.begin(), keys_.end(), t, [](const Key& x, Real v) { return x.time < v; });
+  const bool replaced = at != keys_.end() && at->time == t;
+  if (replaced) *at = k;
+  else keys_.insert(at, k);
+  int contracted = 0;
+  for (Real c : target_.contraction) contracted += c > 0;
+  std::string text = replaced ? "key at " : "keyed at ";
+  text += num(t) + " s: " + std::to_string(contracted) + " muscles contracted, jaw " + num(target_.jaw_deg) + " deg (" +
+          std::to_string(keys_.size()) + (keys_.size() == 1 ? " key)" : " keys)");
+  return ok(text);
+}
+
+PanelReply ControlPanel::cmd_unkey(const std::vector<std::string>& a) {
+  if (a.size() > 1) return bad("usage: unkey [SECONDS]");
+  if (keys_.empty()) return bad("unkey: the take has no keys");
+  if (a.empty()) {
+    const Real t = keys_.back().time;
+    keys_.pop_back();
+    return ok("removed the key at " + num(t) + " s");
+  }
+  Real t = 0;
+  if (!parse_real(a[0], &t)) return bad("unkey: '" + printable(a[0], 20) + "' is not a time");
+  for (auto it = keys_.begin(); it != keys_.end(); ++it)
+    if (it->time == t) {
+      keys_.erase(it);
+      return ok("removed the key at " + num(t) + " s");
+    }
+  return bad("unkey: no key at " + num(t) + " s (keys lists them)");
+}
+
+PanelReply ControlPanel::list_keys() const {
+  if (keys_.empty()) return ok("the take has no keys (key [SECONDS] adds one)");
+  std::ostringstream s;
+  for (const Key& k : keys_) {
+    std::string contracted;
+    for (Index i = 0; i < world_.rig.n_muscles(); ++i)
+      if (k.controls.contraction[static_cast<std::size_t>(i)] > 0) {
+        if (!contracted.empty()) contracted += ' ';
+        contracted += world_.rig.names[static_cast<std::size_t>(i)];
+        contracted += '=';
+        contracted += fixed(k.controls.contraction[static_cast<std::size_t>(i)], 2);
+      }
+    s << "  " << std::setw(7) << fixed(k.time, 2) << " s  jaw " << fixed(k.controls.jaw_deg, 1) << "  "
+      << (contracted.empty() ? "(neutral)" : contracted) << "\n";
+  }
+  std::string text = s.str();
+  text.pop_back();
+  return ok(text);
+}
+
+std::string ControlPanel::take_script() const {
+  // each control runs through its keyed values linearly: one "hat" event per key and control, rising
+  // from the previous key's time and falling to the next's, so at a key time exactly that key's
+  // value holds and between keys the two neighbours blend linearly; before the first key its values
+  // hold, after the last the last's. Values as exact decimals (%.17g): the doubles come back.
+  auto exact = [](Real v) {
+    char text[40];
+    std::snprintf(text, sizeof text, "%.17g", v);
+    std::string s = text;
+    if (s.find_first_of(".eEn") == std::string::npos) s += ".0";
+    return s;
+  };
+  std::ostringstream s;
+  const Real duration = keys_.empty() ? 0.0 : keys_.back().time;
+  s << "# a take recorded in physface panel: " << keys_.size() << " keys; play it back with\n"
+    << "#   physface animate --script THIS.toml -o take.mp4 --dynamics quasi-static\n"
+    << "[script]\nduration = " << exact(std::max<Real>(duration, 1e-3)) << "\nframe_every = 5\n";
+  const Index n_channels = world_.rig.n_muscles() + (world_.rig.jaw.enabled ? 1 : 0);
+  for (Index ch = 0; ch < n_channels; ++ch) {
+    const bool jaw = ch == world_.rig.n_muscles();
+    for (std::size_t i = 0; i < keys_.size(); ++i) {
+      const Real v = jaw ? keys_[i].controls.jaw_deg : keys_[i].controls.contraction[static_cast<std::size_t>(ch)];
+      if (v == 0) continue;
+      s << "\n[[event]]\n";
+      if (jaw) s << "jaw = " << exact(v) << "\n";
+      else s << "muscle = \"" << world_.rig.names[static_cast<std::size_t>(ch)] << "\"\nvalue = " << exact(v) << "\n";
+      s << "start = " << exact(i == 0 ? 0.0 : keys_[i - 1].time) << "\napex = " << exact(i == 0 ? 0.0 : keys_[i].time) << "\n";
+      if (i + 1 < keys_.size()) s << "release = " << exact(keys_[i].time) << "\nend = " << exact(keys_[i + 1].time) << "\n";
+      s << "interpolation = \"linear\"\n";
+    }
+  }
+  return s.str();
+}
+
+PanelReply ControlPanel::cmd_take(const std::vector<std::string>& a) {
+  if (a.size() > 1) return bad("usage: take [FILE.toml] (no spaces)");
+  if (keys_.empty()) return bad("take: no keys yet (key [SECONDS] keys the current controls)");
+  std::string path;
+  if (Status s = resolve_path(a.empty() ? "" : a[0], "take", {".toml"}, &path); !s) return bad(s.message);
+  if (Status s = write_text_file(path, take_script()); !s) return bad(s.message);
+  return ok("wrote the take " + path + ": " + std::to_string(keys_.size()) + " keys over " + num(keys_.back().time) +
+            " s; play it: physface animate --script " + path + " -o take.mp4 --dynamics quasi-static");
+}
+
 PanelReply ControlPanel::cmd_save(SaveJob::Kind kind, const std::vector<std::string>& a) {
   const char* what = kind == SaveJob::Kind::still ? "still" : kind == SaveJob::Kind::mesh ? "mesh" : "snapshot";
   if (a.size() > 1) return bad(std::string("usage: ") + what + " [FILE] (no spaces)");
@@ -654,6 +762,8 @@ PanelKey panel_key(int code) {
     case 'o': return PanelKey::oblique;
     case 'h': return PanelKey::help;
     case 'l': return PanelKey::symmetric;
+    case 'k': return PanelKey::key;
+    case 't': return PanelKey::take;
     case '+': case '=': return PanelKey::emphasis_up;
     case '-': return PanelKey::emphasis_down;
     case 'a': return PanelKey::orbit_left;

@@ -123,6 +123,16 @@ class ControlPanel {
   /// Frames requested by `frames N` when defer_frames is set (the front end counts them down).
   int& pending_frames() { return pending_frames_; }
 
+  /// A take: the controls keyed at times (`key [SECONDS]`), in time order. `take FILE.toml`
+  /// writes it as an animation script whose controls at each key time are exactly the key's and
+  /// run linearly between keys (take_script()), so `animate` plays back what was dialed.
+  struct Key {
+    Real time = 0;
+    Controls controls;
+  };
+  const std::vector<Key>& keys() const { return keys_; }
+  std::string take_script() const;
+
  private:
   PanelReply cmd_muscle(const std::vector<std::string>& args);
   PanelReply cmd_jaw(const std::vector<std::string>& args);
@@ -134,6 +144,10 @@ class ControlPanel {
   PanelReply cmd_folder(const std::vector<std::string>& args);
   PanelReply cmd_save(SaveJob::Kind kind, const std::vector<std::string>& args);
   PanelReply cmd_symmetric(const std::vector<std::string>& args);
+  PanelReply cmd_key(const std::vector<std::string>& args);
+  PanelReply cmd_unkey(const std::vector<std::string>& args);
+  PanelReply cmd_take(const std::vector<std::string>& args);
+  PanelReply list_keys() const;
   PanelReply list() const;
   PanelReply status();
   void reset();
@@ -159,6 +173,7 @@ class ControlPanel {
   std::vector<SaveJob> jobs_;
   int pending_frames_ = 0;
   mutable std::vector<std::string> names_given_;  // automatic names handed out (files may not exist yet)
+  std::vector<Key> keys_;
 };
 
 /// The numbered terminal menu in the spirit of the original: choices 1..9 and 0 lead through
@@ -206,7 +221,7 @@ class TerminalMenu {
 /// shifted by 16 bits. Letters and digits come as their characters.
 enum class PanelKey {
   none, quit, toggle, reset, neutral, still, mesh, snapshot, frontal, oblique, help, symmetric,
-  emphasis_up, emphasis_down, orbit_left, orbit_right, orbit_up, orbit_down,
+  emphasis_up, emphasis_down, orbit_left, orbit_right, orbit_up, orbit_down, key, take,
   expression_1, expression_2, expression_3, expression_4, expression_5, expression_6
 };
 PanelKey panel_key(int code);

@@ -367,6 +367,8 @@ void PanelWindow::handle_key(int key) {
     case PanelKey::oblique: command("view oblique", false); return;
     case PanelKey::help: help_ = !help_; return;
     case PanelKey::symmetric: command(panel_.symmetric() ? "symmetric off" : "symmetric on", false); return;
+    case PanelKey::key: command("key", false); return;
+    case PanelKey::take: command("take", false); return;
     case PanelKey::emphasis_up: command("emphasis " + std::to_string(std::min(200, emphasis_pos_ + 10)) + "%", false); return;
     case PanelKey::emphasis_down: command("emphasis " + std::to_string(std::max(0, emphasis_pos_ - 10)) + "%", false); return;
     // orbit: a/d or left/right arrows turn, w/x or up/down arrows tilt (5 degrees)

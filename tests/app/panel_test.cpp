@@ -25,6 +25,7 @@
 #endif
 #include "physface/io/image_io.h"
 #include "physface/io/mesh_io.h"
+#include "physface/io/timeline_io.h"
 
 namespace {
 
@@ -487,6 +488,66 @@ TEST(PanelKeys, ArrowsOrbitInTheQtGtkAndWindowsCodes) {
   // a code whose low 16 bits look like a letter is not that letter (0x01000061 is no 'a')
   EXPECT_EQ(panel_key(0x01000061), PanelKey::none);
   EXPECT_EQ(panel_key(0x01000071), PanelKey::none);
+}
+
+TEST(PanelTake, KeysSaveAsAScriptThatAnimatePlaysBackExactly) {
+  const World& w = face_world();
+  const std::string dir = test_dir();
+  ControlPanel p(w);
+  ASSERT_TRUE(p.execute("folder " + dir).ok);
+  EXPECT_FALSE(p.execute("take").ok);  // nothing keyed yet
+  // three keys: a smile at 0, an asymmetric accent at 0.5 s, surprise with the jaw at 1.25 s
+  ASSERT_TRUE(p.execute("expression happiness 0.8").ok);
+  ASSERT_TRUE(p.execute("key").ok);
+  const Controls k0 = p.target();
+  ASSERT_TRUE(p.execute("muscle zygomatic_major_left 0.9").ok);
+  ASSERT_TRUE(p.execute("key 0.5").ok);
+  const Controls k1 = p.target();
+  ASSERT_TRUE(p.execute("expression surprise").ok);
+  ASSERT_TRUE(p.execute("jaw 7.25").ok);
+  ASSERT_TRUE(p.execute("key 1.25").ok);
+  const Controls k2 = p.target();
+  // keying at a time that has a key replaces it; unkey removes one; keys lists them
+  ASSERT_TRUE(p.execute("key 0.5").ok);
+  EXPECT_EQ(p.keys().size(), 3u);
+  EXPECT_TRUE(p.execute("key 1.0").ok);
+  EXPECT_TRUE(p.execute("unkey 1.0").ok);
+  EXPECT_FALSE(p.execute("unkey 7").ok);
+  EXPECT_FALSE(p.execute("key -1").ok);
+  EXPECT_NE(p.execute("keys").text.find("1.25 s  jaw 7.2"), std::string::npos) << p.execute("keys").text;
+  const PanelReply saved = p.execute("take t.toml");
+  ASSERT_TRUE(saved.ok) << saved.text;
+  EXPECT_NE(saved.text.find("3 keys over 1.25 s"), std::string::npos) << saved.text;
+  // the script resolves to exactly each key's controls at its time, and linearly between them
+  Timeline tl;
+  ASSERT_TRUE(load_timeline(dir + "/t.toml", &tl).ok);
+  EXPECT_EQ(tl.duration, 1.25);
+  auto at = [&](Real t) {
+    Controls c;
+    EXPECT_TRUE(resolve_controls(w.rig, w.facs, tl.at(t), &c).ok);
+    return c;
+  };
+  // k1 replaced by the same controls (key 0.5 again with the surprise dialed): the second key is surprise
+  const std::vector<std::pair<Real, Controls>> expect = {{0.0, k0}, {0.5, k2}, {1.25, k2}};
+  for (const auto& [t, c] : expect) {
+    const Controls got = at(t);
+    EXPECT_EQ(got.contraction, c.contraction) << "t = " << t;
+    EXPECT_EQ(got.jaw_deg, c.jaw_deg) << "t = " << t;
+  }
+  (void)k1;
+  const Controls mid = at(0.25), before = at(0.0), after = at(0.5);
+  for (std::size_t i = 0; i < mid.contraction.size(); ++i)
+    EXPECT_NEAR(mid.contraction[i], 0.5 * (before.contraction[i] + after.contraction[i]), 1e-12) << w.rig.names[i];
+  // played back: the quasi-static frame at a key time is the pose of that key's controls
+  const CliRun r = run("animate --script " + dir + "/t.toml --dynamics quasi-static --fps 4 --no-render -o " + dir + "/play/");
+  ASSERT_EQ(r.code, 0) << r.output;
+  EXPECT_TRUE(fs::exists(dir + "/play/frame_000005.obj"));  // t = 0, 0.25, ..., 1.25
+  EXPECT_FALSE(fs::exists(dir + "/play/frame_000006.obj"));
+  const CliRun again = run("animate --script " + dir + "/t.toml --dynamics quasi-static --fps 4 --no-render -o " + dir + "/again/");
+  ASSERT_EQ(again.code, 0) << again.output;
+  EXPECT_EQ(read_file(dir + "/play/frame_000005.obj"), read_file(dir + "/again/frame_000005.obj"));  // a take re-plays the same
+  EXPECT_FALSE(p.execute("take /nonexistent/dir/t.toml").ok);
+  EXPECT_FALSE(p.execute("take t.txt").ok);
 }
 
 TEST(PanelMenu, BoundedLinesSurviveLongLinesNulAndMissingNewline) {
