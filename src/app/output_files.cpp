@@ -12,27 +12,7 @@ namespace physface {
 
 namespace fs = std::filesystem;
 
-Status write_text_file(const std::string& path, const std::string& text) {
-  const fs::path p(path);
-  const fs::path tmp = temporary_sibling(p);
-  {
-    std::ofstream out(tmp, std::ios::binary);
-    if (!out) return Status::error(path + ": cannot be written");
-    out << text;
-    if (!out) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      return Status::error(path + ": write failed");
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, p, ec);
-  if (ec) {
-    fs::remove(tmp, ec);
-    return Status::error(path + ": cannot be written (" + ec.message() + ")");
-  }
-  return Status::success();
-}
+Status write_text_file(const std::string& path, const std::string& text) { return write_file_atomically(path, text); }
 
 // an output file's directory exists and is writable: checked before any work is done
 void check_output_directory(const std::string& path) {

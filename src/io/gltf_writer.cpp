@@ -313,30 +313,9 @@ Status encode_glb(const GltfDocument& d, std::string* glb) {
 }
 
 Status write_glb(const std::string& path, const GltfDocument& document) {
-  namespace fs = std::filesystem;
   std::string glb;
   if (Status s = encode_glb(document, &glb); !s) return Status::error(path + ": " + s.message);
-  const fs::path target(path);
-  const fs::path tmp = temporary_sibling(target);
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return Status::error(path + ": cannot be written (" + std::strerror(errno) + ")");
-    out.write(glb.data(), static_cast<std::streamsize>(glb.size()));
-    out.close();
-    if (!out) {
-      std::error_code ec;
-      fs::remove(tmp, ec);
-      return Status::error(path + ": write failed (disk full?)");
-    }
-  }
-  std::error_code ec;
-  fs::rename(tmp, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(tmp, ignored);
-    return Status::error(path + ": cannot be written (" + ec.message() + ")");
-  }
-  return Status::success();
+  return write_file_atomically(path, glb);
 }
 
 }  // namespace physface

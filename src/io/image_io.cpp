@@ -3,6 +3,8 @@
 #include "physface/io/temporary_file.h"
 #include "gif_writer_internal.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <cctype>
 #include <cerrno>
@@ -62,27 +64,11 @@ Status write_png(const std::string& path, const Image& image) {
     return Status::error(what + "PNG encoding failed: " + e.what());
   }
 
-  // write next to the target, then rename over it: readers see the old file or the whole new one
-  const fs::path temporary = temporary_sibling(target);
-  {
-    std::ofstream file(temporary, std::ios::binary | std::ios::trunc);
-    if (!file) {
-      const std::string reason = std::strerror(errno);
-      return Status::error(what + "directory '" + directory.string() + "' is not writable (" + reason + ")");
-    }
-    file.write(reinterpret_cast<const char*>(encoded.data()), static_cast<std::streamsize>(encoded.size()));
-    file.close();
-    if (!file) {
-      fs::remove(temporary, ec);
-      return Status::error(what + "writing failed (disk full?)");
-    }
-  }
-  fs::rename(temporary, target, ec);
-  if (ec) {
-    std::error_code ignored;
-    fs::remove(temporary, ignored);
-    return Status::error(what + ec.message());
-  }
+  // next to the target, then renamed over it: readers see the old file or the whole new one
+  if (access(directory.c_str(), W_OK) != 0)
+    return Status::error(what + "directory '" + directory.string() + "' is not writable (" + std::strerror(errno) + ")");
+  if (Status s = write_file_atomically(path, std::string_view(reinterpret_cast<const char*>(encoded.data()), encoded.size())); !s)
+    return Status::error(what + s.message.substr(std::min(s.message.size(), path.size() + 2)));
   return Status::success();
 }
 

@@ -9,6 +9,7 @@
 
 #include <cstdlib>
 #include <filesystem>
+#include <sstream>
 #include <fstream>
 #include <iomanip>
 #include <unistd.h>
@@ -96,19 +97,13 @@ Status write_mesh(const std::string& path, const Matrix3X& vertices, const Matri
     // assimp 5.2's OBJ exporter renumbers vertices in first-use order, which would break landmark
     // ids; OBJ is simple enough to write directly in the mesh's own order, with 17 significant
     // digits so a written equilibrium reads back as the same doubles (regression comparisons)
-    {
-      std::ofstream out(tmp);
-      out << "# written by physface\n" << std::setprecision(17);
-      for (Index v = 0; v < vertices.cols(); ++v)
-        out << "v " << vertices(0, v) << " " << vertices(1, v) << " " << vertices(2, v) << "\n";
-      for (Index t = 0; t < triangles.cols(); ++t)
-        out << "f " << triangles(0, t) + 1 << " " << triangles(1, t) + 1 << " " << triangles(2, t) + 1 << "\n";
-      if (!out) {
-        fs::remove(tmp, ec);
-        return Status::error(path + ": writing failed");
-      }
-    }
-    return finish();
+    std::ostringstream out;
+    out << "# written by physface\n" << std::setprecision(17);
+    for (Index v = 0; v < vertices.cols(); ++v)
+      out << "v " << vertices(0, v) << " " << vertices(1, v) << " " << vertices(2, v) << "\n";
+    for (Index t = 0; t < triangles.cols(); ++t)
+      out << "f " << triangles(0, t) + 1 << " " << triangles(1, t) + 1 << " " << triangles(2, t) + 1 << "\n";
+    return write_file_atomically(path, out.str());
   }
   aiScene scene;
   scene.mRootNode = new aiNode();
