@@ -55,7 +55,7 @@ FaceView::FaceView(const World& world, const ViewArgs& args) : world_(world) {
   // eyes and teeth need the default face's landmarks
   has_decor_ = default_face_decor(world, &decor_);
   // brows, lips and lash lines painted on the skin (the default face's landmarks, like the decor)
-  if (has_decor_) markings_ = skin_marking_colours(world.model.surface.vertices, mediapipe_skin_marking_ids(), options_.skin.diffuse);
+  if (has_decor_) markings_ = skin_marking_colours(world.model.surface, mediapipe_skin_marking_ids(), options_.skin.diffuse);
   Status s;
   renderer_ = Renderer::create("osmesa", &s);
   if (!renderer_) throw UsageError{"cannot start off-screen rendering: " + s.message};

@@ -162,7 +162,7 @@ GltfDocument rig_document(const World& world, const Matrix3X& relaxed, const std
   face.triangles = m.surface.triangles;
   face.material = {"skin", Vec3::Ones(), 0.55, 0};
   face.colours = linear_from_display(
-      has_decor ? skin_marking_colours(m.surface.vertices, mediapipe_skin_marking_ids(), look.skin.diffuse)
+      has_decor ? skin_marking_colours(m.surface, mediapipe_skin_marking_ids(), look.skin.diffuse)
                 : Matrix3X(look.skin.diffuse.replicate(1, m.n_surface)));
   nlohmann::json jaw_degrees = nlohmann::json::array();
   for (const auto& s : shapes) {

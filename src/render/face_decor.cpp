@@ -231,6 +231,15 @@ Matrix3X skin_marking_colours(const Matrix3X& rest, const SkinMarkingIds& ids, c
   return colours;
 }
 
+Matrix3X skin_marking_colours(const TriMesh& rest, const SkinMarkingIds& ids, const Vec3& skin) {
+  Matrix3X colours = skin_marking_colours(rest.vertices, ids, skin);
+  for (Index v : subdivision_order(rest)) {
+    const auto& parents = rest.midpoint_of[static_cast<std::size_t>(v)];
+    colours.col(v) = 0.5 * (colours.col(parents[0]) + colours.col(parents[1]));
+  }
+  return colours;
+}
+
 FaceDecor make_face_decor(const Matrix3X& rest, const FaceFeatureIds& ids, Status* status) {
   const Index n = static_cast<Index>(rest.cols());
   for (const auto& [list, name] : {std::pair{&ids.right_eye_ring, "right_eye_ring"},

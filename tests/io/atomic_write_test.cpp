@@ -57,8 +57,9 @@ TEST(AtomicWrite, AFailingLastBlockLeavesTheOldFileAndNoTemporary) {
   const std::string dir = test::fresh_dir("physface_atomic", "limit");
   const std::string big(1 << 20, 'x');
   EXPECT_EQ(failing_write(dir, dir + "/raw.bin", 65536, [&] { return write_file_atomically(dir + "/raw.bin", big); }), 7);
-  // 1000 bytes stay in the stream's buffer until close() writes them (libstdc++ writes larger pieces at once): only the final flush fails (a
-  // writer that checked the stream before closing it renamed the truncated file into place)
+  // 1000 bytes stay in the stream's buffer until close() writes them (libstdc++ writes pieces of
+  // 1 kB and more at once): only the final flush fails, and a writer that checked the stream
+  // before closing it renamed the truncated file into place
   const std::string buffered(1000, 'y');
   EXPECT_EQ(failing_write(dir, dir + "/last.bin", 512, [&] { return write_file_atomically(dir + "/last.bin", buffered); }), 7);
   // below the limit the same call writes the file

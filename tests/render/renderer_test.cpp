@@ -10,6 +10,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include "physface/mesh/tri_mesh.h"
 #include "physface/render/renderer.h"
 
 // Mesa's OSMesaCreateContextAttribs leaks about 200 bytes per context (libOSMesa 22.3.6, seen
@@ -551,6 +552,27 @@ TEST(FaceDecorFit, SkinMarkingsAreMirrorSymmetric) {
     EXPECT_LT((c.col(a) - c.col(b)).norm(), 1e-9) << "vertex " << a << " and its mirror " << b;
   }
   EXPECT_GT(pairs, 400);
+}
+
+TEST(FaceDecorFit, ARefinedFaceCarriesTheCoarseMarkingsNotAStaircase) {
+  // at refine 1 the band tests at the new vertices drew ragged brows and lip edges; the refined
+  // vertices now take the mean of their two parents, the coarse face's Gouraud blend
+  TriMesh coarse;
+  coarse.vertices = face().vertices;
+  coarse.triangles = face().triangles;
+  const TriMesh fine = subdivide_midpoint(coarse);
+  const Vec3 skin(0.85, 0.64, 0.52);
+  const Matrix3X c0 = skin_marking_colours(coarse.vertices, mediapipe_skin_marking_ids(), skin);
+  const Matrix3X c1 = skin_marking_colours(fine, mediapipe_skin_marking_ids(), skin);
+  ASSERT_EQ(c1.cols(), fine.n_vertices());
+  EXPECT_EQ(c1.leftCols(coarse.n_vertices()), c0);
+  int blended = 0;
+  for (Index v = coarse.n_vertices(); v < fine.n_vertices(); ++v) {
+    const auto& p = fine.midpoint_of[static_cast<std::size_t>(v)];
+    EXPECT_LT((c1.col(v) - 0.5 * (c0.col(p[0]) + c0.col(p[1]))).norm(), 1e-12) << v;
+    blended += (c0.col(p[0]) - c0.col(p[1])).norm() > 0.05;
+  }
+  EXPECT_GT(blended, 100);  // edges across the brows, lips and lids
 }
 
 TEST(FaceDecorFit, PartsForExportAreTheRenderersMeshesWithTheLowerRowOnTheJaw) {

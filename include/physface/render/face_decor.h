@@ -8,6 +8,7 @@
 
 #include "physface/core/status.h"
 #include "physface/core/types.h"
+#include "physface/mesh/tri_mesh.h"
 
 namespace physface {
 
@@ -70,6 +71,12 @@ SkinMarkingIds mediapipe_skin_marking_ids();
 /// inside the outer lip outline but not inside the mouth opening, or on a lid margin), so the
 /// markings move with the skin. Vertices made by refinement are painted by the same tests.
 Matrix3X skin_marking_colours(const Matrix3X& rest_surface_vertices, const SkinMarkingIds& ids, const Vec3& skin);
+
+/// The same on a surface that may be refined: the input's vertices by the tests above, and each
+/// vertex made by subdivision as the mean of the two it was made between. A refined face then shows
+/// the markings of the coarse one (its Gouraud blend at the same points) instead of the staircase
+/// the tests draw at the finer spacing (ragged brows and lip edges at refine 1 and 2).
+Matrix3X skin_marking_colours(const TriMesh& rest_surface, const SkinMarkingIds& ids, const Vec3& skin);
 
 /// Fits eyes, teeth and mouth cavity to a rest surface (3 x n, +y up, face toward +z):
 /// - eyeballs of radius 0.55 x the mean eye width, centred on the line through each ring's
