@@ -23,17 +23,31 @@ std::string lower_extension(const std::string& path) {
   return ext;
 }
 
-// "1,2,12" or "all" -> the AUs of the table, in the list's order, each once
-std::vector<const ActionUnit*> parse_au_list(const std::string& text, const FacsTable& facs) {
-  std::vector<const ActionUnit*> out;
+// "a,b,c", "all" or "none" -> items of `table`, in the list's order, each once. `find` reads one
+// item (and throws UsageError naming it), `label` names an item in the duplicate message.
+template <class T, class Find, class Label>
+std::vector<const T*> pick_list(const std::string& option, const std::string& text, const std::vector<T>& table,
+                                const Find& find, const Label& label, const std::string& no_items) {
+  std::vector<const T*> out;
   if (text == "all") {
-    for (const auto& au : facs.aus) out.push_back(&au);
+    for (const T& x : table) out.push_back(&x);
     return out;
   }
   if (text == "none") return out;
   std::stringstream in(text);
   std::string item;
   while (std::getline(in, item, ',')) {
+    const T* x = find(item);
+    if (std::find(out.begin(), out.end(), x) != out.end()) throw UsageError{option + ": " + label(*x) + " is listed twice"};
+    out.push_back(x);
+  }
+  if (out.empty()) throw UsageError{option + " '" + text + "': " + no_items};
+  return out;
+}
+
+// "1,2,12": the AUs of the table
+std::vector<const ActionUnit*> parse_au_list(const std::string& text, const FacsTable& facs) {
+  auto find = [&](const std::string& item) {
     ControlRequest::Au a;
     if (Status s = parse_au_arg(item, &a); !s || item.find(':') != std::string::npos)
       throw UsageError{"--aus '" + text + "': '" + item + "' is not an action unit number (expected a list like 1,2,12, or all)"};
@@ -43,35 +57,25 @@ std::vector<const ActionUnit*> parse_au_list(const std::string& text, const Facs
         if (id == a.id) throw UsageError{"--aus: AU " + std::to_string(a.id) + " cannot be baked: " + why};
       throw UsageError{"--aus: AU " + std::to_string(a.id) + " is not in the FACS table (" + facs.au_list() + ")"};
     }
-    for (const ActionUnit* seen : out)
-      if (seen == au) throw UsageError{"--aus: AU " + std::to_string(a.id) + " is listed twice"};
-    out.push_back(au);
-  }
-  if (out.empty()) throw UsageError{"--aus '" + text + "': no action units (use none for no AU targets)"};
-  return out;
+    return au;
+  };
+  return pick_list("--aus", text, facs.aus, find, [](const ActionUnit& au) { return "AU " + std::to_string(au.id); },
+                   "no action units (use none for no AU targets)");
 }
 
+// "happiness,anger": the expressions of the table
 std::vector<const ExpressionDef*> parse_expression_list(const std::string& text, const FacsTable& facs) {
-  std::vector<const ExpressionDef*> out;
-  if (text == "all") {
-    for (const auto& e : facs.expressions) out.push_back(&e);
-    return out;
-  }
-  if (text == "none") return out;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
+  auto find = [&](const std::string& item) {
     ControlRequest::Expr x;
     if (Status s = parse_expression_arg(item, &x); !s || item.find(':') != std::string::npos)
       throw UsageError{"--expressions '" + text + "': '" + item + "' is not an expression name"};
     const ExpressionDef* e = facs.find_expression(x.name);
     if (!e) throw UsageError{"--expressions: unknown expression '" + x.name + "' (" + facs.expression_list() + ")"};
-    for (const ExpressionDef* seen : out)
-      if (seen == e) throw UsageError{"--expressions: '" + x.name + "' is listed twice"};
-    out.push_back(e);
-  }
-  if (out.empty()) throw UsageError{"--expressions '" + text + "': no expressions (use none for no expression targets)"};
-  return out;
+    return e;
+  };
+  return pick_list("--expressions", text, facs.expressions, find,
+                   [](const ExpressionDef& e) { return "'" + e.name + "'"; },
+                   "no expressions (use none for no expression targets)");
 }
 
 }  // namespace

@@ -420,7 +420,7 @@ py::dict analyze(const World& world, const py::object& frames, const py::object&
   } catch (const UsageError& e) {
     throw InputError(e.message);
   }
-  const std::size_t n = results.size(), np = names.size();
+  const std::size_t n = results.size();
   std::vector<double> model, rules, head, residual, confidence;
   std::vector<bool> flagged;
   int n_flagged = 0;
@@ -436,7 +436,6 @@ py::dict analyze(const World& world, const py::object& frames, const py::object&
   if (2 * n_flagged > static_cast<int>(n))
     throw SolveError("analyze: tracking lost in " + std::to_string(n_flagged) + " of " + std::to_string(n) +
                      " frames (confidence below " + number(min_confidence) + ")");
-  (void)np;
   py::dict out;
   out["parameters"] = names;
   out["model"] = rows_array(std::move(model), n);

@@ -502,7 +502,6 @@ TEST(PanelTake, KeysSaveAsAScriptThatAnimatePlaysBackExactly) {
   const Controls k0 = p.target();
   ASSERT_TRUE(p.execute("muscle zygomatic_major_left 0.9").ok);
   ASSERT_TRUE(p.execute("key 0.5").ok);
-  const Controls k1 = p.target();
   ASSERT_TRUE(p.execute("expression surprise").ok);
   ASSERT_TRUE(p.execute("jaw 7.25").ok);
   ASSERT_TRUE(p.execute("key 1.25").ok);
@@ -527,14 +526,13 @@ TEST(PanelTake, KeysSaveAsAScriptThatAnimatePlaysBackExactly) {
     EXPECT_TRUE(resolve_controls(w.rig, w.facs, tl.at(t), &c).ok);
     return c;
   };
-  // k1 replaced by the same controls (key 0.5 again with the surprise dialed): the second key is surprise
+  // the key at 0.5 was replaced by the surprise dialed later (key 0.5 again): the second key is surprise
   const std::vector<std::pair<Real, Controls>> expect = {{0.0, k0}, {0.5, k2}, {1.25, k2}};
   for (const auto& [t, c] : expect) {
     const Controls got = at(t);
     EXPECT_EQ(got.contraction, c.contraction) << "t = " << t;
     EXPECT_EQ(got.jaw_deg, c.jaw_deg) << "t = " << t;
   }
-  (void)k1;
   const Controls mid = at(0.25), before = at(0.0), after = at(0.5);
   for (std::size_t i = 0; i < mid.contraction.size(); ++i)
     EXPECT_NEAR(mid.contraction[i], 0.5 * (before.contraction[i] + after.contraction[i]), 1e-12) << w.rig.names[i];
