@@ -59,9 +59,9 @@ Status parse_json_file(const std::string& path, json* out) {
   try {
     *out = json::parse(in);
   } catch (const json::parse_error& e) {
-    return Status::error(path + ": not valid JSON (" + std::string(e.what()) + ")");
+    return Status::error(path + ": not valid JSON (" + one_line(e.what()) + ")");
   } catch (const std::exception& e) {
-    return Status::error(path + ": cannot be read (" + std::string(e.what()) + ")");
+    return Status::error(path + ": cannot be read (" + one_line(e.what()) + ")");
   }
   return Status::success();
 }

@@ -1,5 +1,4 @@
 // render, batch and demo: settle, then draw Gouraud-shaded stills off-screen.
-#include <toml++/toml.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -10,13 +9,13 @@
 #include <iomanip>
 #include <iostream>
 #include <mutex>
-#include <set>
 #include <sstream>
 #include <thread>
 
 #include "app/commands.h"
 #include "app/output_files.h"
 #include "app/face_view.h"
+#include "physface/io/batch_io.h"
 #include "physface/io/image_io.h"
 #include "physface/io/mesh_io.h"
 #include "physface/render/camera.h"
@@ -103,105 +102,6 @@ Runner add_render(CLI::App& app) {
   };
 }
 
-namespace {
-
-struct Still {
-  std::string name;
-  ControlRequest request;
-  std::string view;
-};
-
-std::vector<Still> read_batch(const std::string& path, const std::string& default_view) {
-  toml::table root;
-  std::error_code ec;
-  if (fs::is_directory(path, ec)) throw UsageError{path + ": is a directory, not a batch file"};
-  try {
-    root = toml::parse_file(path);
-  } catch (const toml::parse_error& e) {
-    std::ostringstream s;
-    s << path << ":" << e.source().begin.line << ":" << e.source().begin.column << ": " << e.description();
-    throw UsageError{s.str()};
-  }
-  std::vector<Still> stills;
-  const toml::array* arr = root["still"].as_array();
-  auto where = [&](const toml::node& n) {
-    return path + ":" + std::to_string(n.source().begin.line) + ":" + std::to_string(n.source().begin.column);
-  };
-  for (const auto& [k, v] : root)
-    if (k.str() != "still") throw UsageError{where(v) + ": " + std::string(k.str()) + ": unknown key (use [[still]] tables)"};
-  if (!arr || arr->empty()) throw UsageError{path + ": no [[still]] entries"};
-  std::set<std::string> names;
-  for (const auto& node : *arr) {
-    const toml::table* t = node.as_table();
-    if (!t) throw UsageError{where(node) + ": still: expected a table"};
-    Still s;
-    s.view = default_view;
-    for (const auto& [k, v] : *t) {
-      const std::string key(k.str());
-      auto strings = [&](const char* what) {
-        std::vector<std::string> out;
-        if (auto one = v.value<std::string>()) out.push_back(*one);
-        else if (const toml::array* a = v.as_array())
-          for (const auto& e : *a) {
-            auto str = e.value<std::string>();
-            if (!str) throw UsageError{where(v) + ": still." + key + ": expected " + what};
-            out.push_back(*str);
-          }
-        else throw UsageError{where(v) + ": still." + key + ": expected " + what};
-        return out;
-      };
-      Status st;
-      if (key == "name") {
-        auto n = v.value<std::string>();
-        if (!n || n->empty() || n->find('/') != std::string::npos || *n == "." || *n == "..")
-          throw UsageError{where(v) + ": still.name: expected a file-name-safe string"};
-        // a NUL would cut the file name short (two names, one file); other control characters
-        // make names that no listing shows as typed
-        for (unsigned char ch : *n)
-          if (ch < 0x20 || ch == 0x7f)
-            throw UsageError{where(v) + ": still.name: contains a control character (code " + std::to_string(ch) + ")"};
-        if (n->size() > 200) throw UsageError{where(v) + ": still.name: longer than 200 bytes"};
-        s.name = *n;
-      } else if (key == "view") {
-        auto n = v.value<std::string>();
-        if (!n) throw UsageError{where(v) + ": still.view: expected a string"};
-        s.view = *n;
-      } else if (key == "expression") {
-        for (const auto& e : strings("NAME[:EMPHASIS] strings")) {
-          ControlRequest::Expr x;
-          if (!(st = parse_expression_arg(e, &x))) throw UsageError{where(v) + ": still.expression: " + st.message};
-          s.request.expressions.push_back(x);
-        }
-      } else if (key == "au") {
-        for (const auto& e : strings("N[:INTENSITY] strings")) {
-          ControlRequest::Au x;
-          if (!(st = parse_au_arg(e, &x))) throw UsageError{where(v) + ": still.au: " + st.message};
-          s.request.aus.push_back(x);
-        }
-      } else if (key == "muscle") {
-        for (const auto& e : strings("NAME=C strings")) {
-          ControlRequest::Muscle x;
-          if (!(st = parse_muscle_arg(e, &x))) throw UsageError{where(v) + ": still.muscle: " + st.message};
-          s.request.muscles.push_back(x);
-        }
-      } else if (key == "jaw") {
-        auto d = v.value<double>();
-        if (!d) throw UsageError{where(v) + ": still.jaw: expected degrees"};
-        if (!std::isfinite(*d)) throw UsageError{where(v) + ": still.jaw: must be a finite number of degrees"};
-        s.request.jaw_deg = *d;
-      } else {
-        throw UsageError{where(v) + ": still." + key + ": unknown key (name, view, expression, au, muscle, jaw)"};
-      }
-    }
-    if (s.name.empty()) throw UsageError{where(node) + ": still: needs a name"};
-    if (!names.insert(s.name).second) throw UsageError{where(node) + ": still.name: '" + s.name + "' appears twice"};
-    stills.push_back(std::move(s));
-  }
-  return stills;
-}
-
-}  // namespace
-
 Runner add_batch(CLI::App& app) {
   auto* sub = app.add_subcommand("batch", "render many stills listed in a TOML file ([[still]] name, controls, view)");
   auto args = std::make_shared<SceneArgs>();
@@ -226,7 +126,8 @@ Runner add_batch(CLI::App& app) {
     if (!fs::is_directory(*out, ec)) throw UsageError{*out + ": the output directory does not exist"};
     if (access(out->c_str(), W_OK) != 0) throw UsageError{*out + ": the output directory is not writable"};
     if (!fs::exists(*file, ec)) throw UsageError{*file + ": no such batch file"};
-    std::vector<Still> all = read_batch(*file, view->view);
+    std::vector<BatchStill> all;
+    if (Status st = load_batch(*file, view->view, &all); !st) throw UsageError{st.message};
     World w;
     load_world_or_throw(*args, &w);
     print_warnings(w);
@@ -248,7 +149,7 @@ Runner add_batch(CLI::App& app) {
       std::fclose(f);
       fs::remove(probe, ec);
     }
-    std::vector<const Still*> mine;
+    std::vector<const BatchStill*> mine;
     for (std::size_t i = 0; i < all.size(); ++i)
       if (static_cast<int>(i % n) == k - 1) mine.push_back(&all[i]);
     std::atomic<std::size_t> next{0}, done{0};
@@ -260,7 +161,7 @@ Runner add_batch(CLI::App& app) {
       for (;;) {
         const std::size_t i = next++;
         if (i >= mine.size()) break;
-        const Still& s = *mine[i];
+        const BatchStill& s = *mine[i];
         SettleResult r;
         bool ok = settle_or_report(w, s.request, s.name, &r);
         Image image;

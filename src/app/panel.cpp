@@ -776,6 +776,37 @@ PanelKey panel_key(int code) {
   return PanelKey::none;
 }
 
+std::string key_command(PanelKey key, const ControlPanel& panel) {
+  // emphasis keys step the emphasis slider by 10 percentage points
+  const int emphasis = static_cast<int>(std::lround(panel.emphasis() * 100));
+  switch (key) {
+    case PanelKey::none: case PanelKey::help: return "";
+    case PanelKey::quit: return "quit";
+    case PanelKey::toggle: return "toggle";
+    case PanelKey::reset: return "reset";
+    case PanelKey::neutral: return "neutral";
+    case PanelKey::still: return "still";
+    case PanelKey::mesh: return "mesh";
+    case PanelKey::snapshot: return "snapshot";
+    case PanelKey::frontal: return "view frontal";
+    case PanelKey::oblique: return "view oblique";
+    case PanelKey::symmetric: return panel.symmetric() ? "symmetric off" : "symmetric on";
+    case PanelKey::key: return "key";
+    case PanelKey::take: return "take";
+    case PanelKey::emphasis_up: return "emphasis " + std::to_string(std::min(200, emphasis + 10)) + "%";
+    case PanelKey::emphasis_down: return "emphasis " + std::to_string(std::max(0, emphasis - 10)) + "%";
+    // orbit: a/d or left/right arrows turn, w/x or up/down arrows tilt (5 degrees)
+    case PanelKey::orbit_left: return "orbit 5 0";
+    case PanelKey::orbit_right: return "orbit -5 0";
+    case PanelKey::orbit_up: return "orbit 0 5";
+    case PanelKey::orbit_down: return "orbit 0 -5";
+    default: break;
+  }
+  static const char* const names[] = {"happiness", "sadness", "surprise", "anger", "fear", "disgust"};
+  const int e = static_cast<int>(key) - static_cast<int>(PanelKey::expression_1);
+  return e >= 0 && e < 6 ? std::string("expression ") + names[e] : "";
+}
+
 TerminalMenu::TerminalMenu(ControlPanel& panel, Saver& saver, bool interactive)
     : panel_(panel), saver_(saver), interactive_(interactive) {}
 

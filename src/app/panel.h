@@ -226,6 +226,10 @@ enum class PanelKey {
 };
 PanelKey panel_key(int code);
 
+/// The panel command a key sends ("" for none, and for help, which the window shows itself).
+/// Emphasis keys step by 10 percentage points from the panel's emphasis.
+std::string key_command(PanelKey key, const ControlPanel& panel);
+
 /// Reads one line of at most max_len characters (the rest of a longer line is discarded and
 /// *too_long set). Strips "\r\n". False at end of input with nothing read.
 bool read_bounded_line(std::istream& in, std::string* line, std::size_t max_len, bool* too_long);

@@ -354,33 +354,18 @@ void PanelWindow::face_mouse(int event, int x, int y, int flags) {
 }
 
 void PanelWindow::handle_key(int key) {
-  switch (panel_key(key)) {
-    case PanelKey::none: return;
-    case PanelKey::quit: command("quit", false); return;
-    case PanelKey::toggle: command("toggle", false); return;
-    case PanelKey::reset: command("reset", false); return;
-    case PanelKey::neutral: command("neutral", false); return;
-    case PanelKey::still: command("still", false); return;
-    case PanelKey::mesh: command("mesh", false); return;
-    case PanelKey::snapshot: command("snapshot", false); return;
-    case PanelKey::frontal: command("view frontal", false); return;
-    case PanelKey::oblique: command("view oblique", false); return;
-    case PanelKey::help: help_ = !help_; return;
-    case PanelKey::symmetric: command(panel_.symmetric() ? "symmetric off" : "symmetric on", false); return;
-    case PanelKey::key: command("key", false); return;
-    case PanelKey::take: command("take", false); return;
-    case PanelKey::emphasis_up: command("emphasis " + std::to_string(std::min(200, emphasis_pos_ + 10)) + "%", false); return;
-    case PanelKey::emphasis_down: command("emphasis " + std::to_string(std::max(0, emphasis_pos_ - 10)) + "%", false); return;
-    // orbit: a/d or left/right arrows turn, w/x or up/down arrows tilt (5 degrees)
-    case PanelKey::orbit_left: panel_.execute("orbit 5 0"); return;
-    case PanelKey::orbit_right: panel_.execute("orbit -5 0"); return;
-    case PanelKey::orbit_up: panel_.execute("orbit 0 5"); return;
-    case PanelKey::orbit_down: panel_.execute("orbit 0 -5"); return;
-    default: break;
+  const PanelKey k = panel_key(key);
+  if (k == PanelKey::help) {
+    help_ = !help_;
+    return;
   }
-  static const char* const names[] = {"happiness", "sadness", "surprise", "anger", "fear", "disgust"};
-  const int e = static_cast<int>(panel_key(key)) - static_cast<int>(PanelKey::expression_1);
-  if (e >= 0 && e < 6) command(std::string("expression ") + names[e], false);
+  const std::string line = key_command(k, panel_);
+  if (line.empty()) return;
+  // orbiting is a view change, not a command to echo or count
+  if (k == PanelKey::orbit_left || k == PanelKey::orbit_right || k == PanelKey::orbit_up || k == PanelKey::orbit_down)
+    panel_.execute(line);
+  else
+    command(line, false);
 }
 
 void PanelWindow::layout_buttons() {

@@ -187,7 +187,7 @@ inline Status parse_toml_file(const std::string& path, toml::table* out) {
     *out = toml::parse_file(path);
   } catch (const toml::parse_error& e) {
     std::ostringstream s;
-    s << toml_where(path, e.source()) << ": " << e.description();
+    s << toml_where(path, e.source()) << ": " << one_line(std::string(e.description()));
     return Status::error(s.str());
   }
   return Status::success();

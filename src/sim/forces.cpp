@@ -833,8 +833,13 @@ void rk2_second(const Real* __restrict inv_m, const Real* __restrict gamma, Real
 }  // namespace k_scalar
 
 // ---------------------------------------------------------------- AVX2 + FMA, 4 doubles per pack
+// clang (the fuzz build) has no GCC target pragma; its attribute form does the same
+#if defined(__clang__)
+#pragma clang attribute push(__attribute__((target("avx2,fma"))), apply_to = function)
+#else
 #pragma GCC push_options
 #pragma GCC target("avx2,fma")
+#endif
 namespace k_avx2 {
 
 constexpr int W = 4;
@@ -1159,11 +1164,20 @@ void rk2_second(const Real* __restrict inv_m, const Real* __restrict gamma, Real
 }
 
 }  // namespace k_avx2
+#if defined(__clang__)
+#pragma clang attribute pop
+#else
 #pragma GCC pop_options
+#endif
 
 // ---------------------------------------------------------------- AVX-512, 8 doubles per pack
+// clang (the fuzz build) has no GCC target pragma; its attribute form does the same
+#if defined(__clang__)
+#pragma clang attribute push(__attribute__((target("avx512f,avx512vl,avx2,fma"))), apply_to = function)
+#else
 #pragma GCC push_options
 #pragma GCC target("avx512f,avx512vl,avx2,fma")
+#endif
 namespace k_avx512 {
 
 constexpr int W = 8;
@@ -1344,7 +1358,11 @@ void fans(const ForceLayout& L, const Real* __restrict x4, Real* __restrict f4) 
 }
 
 }  // namespace k_avx512
+#if defined(__clang__)
+#pragma clang attribute pop
+#else
 #pragma GCC pop_options
+#endif
 
 // ---------------------------------------------------------------- dispatch
 struct Kernels {

@@ -384,6 +384,39 @@ TEST(HostileFiles, StrictKeysIdsTimesNamesAndOutputs) {
   EXPECT_FALSE(fs::exists(tmp("hostile_out")));
 }
 
+// What scripts/fuzz found, kept found: each file in tests/data/fuzz-finds/HARNESS/ goes through the
+// command that reads that kind of file, and must get one line of error and exit 2, with nothing
+// written (docs/robustness.md, "Fuzzing").
+TEST(FuzzFinds, EachGivesOneLineAndExitTwo) {
+  const std::string assets = PHYSFACE_ASSET_DIR;
+  const std::string muscles = assets + "/muscles/default.toml", facs = assets + "/facs/action_units.toml";
+  const fs::path root = fs::path(PHYSFACE_TEST_DATA) / "fuzz-finds";
+  int n = 0;
+  for (const auto& kind : fs::directory_iterator(root)) {
+    if (!kind.is_directory()) continue;
+    const std::string harness = kind.path().filename().string();
+    for (const auto& entry : fs::directory_iterator(kind.path())) {
+      const std::string f = entry.path().string();
+      const std::string out = tmp("fuzz_find_out");
+      fs::remove_all(out);
+      std::string args;
+      if (harness == "scene") args = "info --scene " + f;
+      else if (harness == "muscles") args = "info --scene " + scene_with("fuzz_find_scene.toml", f, facs);
+      else if (harness == "facs") args = "info --scene " + scene_with("fuzz_find_scene.toml", muscles, f);
+      else if (harness == "timeline") args = "animate --no-render --script " + f + " -o " + out + "/";
+      else if (harness == "batch") args = "batch " + f + " -o " + tmp("");
+      else FAIL() << "no command for the fuzz finds of '" << harness << "'";
+      SCOPED_TRACE(f);
+      const CliRun r = run(args);
+      EXPECT_EQ(r.code, 2) << r.output;
+      EXPECT_EQ(lines(r.output), 1) << r.output;
+      EXPECT_FALSE(fs::exists(out));
+      ++n;
+    }
+  }
+  EXPECT_GE(n, 1);
+}
+
 #include "physface/core/suggest.h"
 
 // A typo gets the name it was meant to be (issue 22): commands, options, expressions, muscles, and

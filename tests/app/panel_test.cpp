@@ -803,5 +803,92 @@ TEST(PanelQuasiStatic, TheLiveViewReachesTheStillsPoseAndFollowsTheSliders) {
   EXPECT_NE(status.text.find("quasi-static"), std::string::npos) << status.text;
 }
 
+// Resident memory of this process in bytes.
+std::size_t resident_bytes() {
+  std::ifstream statm("/proc/self/statm");
+  std::size_t pages = 0, resident = 0;
+  statm >> pages >> resident;
+  return resident * static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+}
+
+// A soak of the panel's script mode (issue 23): 10,000 random events as the window sends them
+// (slider moves, button presses, keys through panel_key and key_command), each one line through
+// the terminal menu in script mode, with a displayed frame after every third as the window draws.
+// Half in the quasi-static live view (the default), half in the dynamic one. Memory must stay flat
+// (RSS within 5% from event 1,000 to the end) and no setting the panel accepts may trip the watchdog.
+TEST(PanelSoak, TenThousandRandomEventsKeepMemoryFlatAndTheWatchdogQuiet) {
+  const World& w = face_world();
+  const std::string dir = test_dir();
+  // a drawer that keeps nothing, so the test itself holds no growing memory
+  DrawFn draw = [](const SimState&, const Controls&, const std::string&, Image* out) {
+    out->width = out->height = 16;
+    out->rgb.assign(16 * 16 * 3, 128);
+    return Status::success();
+  };
+  Saver saver(w, draw);
+  std::mt19937 rng(20261220);
+  auto pick = [&](int n) { return static_cast<int>(rng() % static_cast<unsigned>(n)); };
+  const std::vector<std::string> buttons = {"expression happiness", "expression sadness", "expression surprise",
+                                            "expression anger", "expression fear", "expression disgust", "neutral",
+                                            "toggle", "reset", "view frontal", "view oblique", "orbit 10 0",
+                                            "orbit -10 0", "orbit 0 5", "orbit 0 -5", "symmetric on", "symmetric off"};
+  // window key codes: letters, digits, the Qt arrows and Escape's neighbours; quit and the saves
+  // (q, Escape, s, m, c) come rarely, below
+  const std::vector<int> keys = {' ', 'r', 'n', '0', 'f', 'o', 'h', 'l', 'k', '+', '=', '-', 'a', 'd', 'w', 'x',
+                                 '1', '2', '3', '4', '5', '6', 0x01000012, 0x01000013, 0x01000014, 0x01000015, 'z', 0xFF51};
+  const std::vector<std::string> rare = {"still", "mesh", "snapshot", "take", "quit", "keys", "unkey", "list", "status"};
+  constexpr int kEvents = 10000, kBaselineAt = 1000;
+  std::size_t baseline = 0, peak = 0;
+  int frames = 0, saves = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int half = 0; half < 2; ++half) {
+    PanelOptions po;
+    po.quasi_static = half == 0;
+    po.folder = dir;
+    ControlPanel p(w, po);
+    TerminalMenu menu(p, saver, false);
+    // the first events save one of each kind, so what a save allocates is in the baseline
+    if (half == 0) {
+      for (const char* line : {"expression fear", "still", "mesh", "snapshot", "key", "take"}) {
+        ASSERT_TRUE(menu.feed(line).ok) << line;
+      }
+    }
+    for (int e = 0; e < kEvents / 2; ++e) {
+      std::string line;
+      const int kind = pick(1000);
+      if (kind < 450) {  // a slider: a muscle, the jaw or the emphasis
+        const int which = pick(10);
+        if (which < 8) line = "muscle " + w.rig.names[pick(static_cast<int>(w.rig.n_muscles()))] + " " + std::to_string(pick(101)) + "%";
+        else if (which == 8) line = "jaw " + std::to_string(static_cast<int>(w.rig.jaw.min_deg) + pick(static_cast<int>(w.rig.jaw.max_deg - w.rig.jaw.min_deg) + 1));
+        else line = "emphasis " + std::to_string(pick(201)) + "%";
+      } else if (kind < 700) {
+        line = buttons[pick(static_cast<int>(buttons.size()))];
+      } else if (kind < 997) {
+        line = key_command(panel_key(keys[pick(static_cast<int>(keys.size()))]), p);
+      } else {
+        line = rare[pick(static_cast<int>(rare.size()))];
+        saves += line == "still" || line == "mesh" || line == "snapshot";
+      }
+      if (line.empty()) continue;  // a key that sends nothing (help, an unbound key)
+      const PanelReply r = menu.feed(line);
+      if (r.quit) continue;  // a script's quit ends a session; the soak goes on with the same panel
+      if (e % 3 == 0) {
+        p.advance();
+        ++frames;
+      }
+      ASSERT_FALSE(p.diverged()) << "after '" << line << "' (event " << e << "): " << p.divergence();
+      ASSERT_TRUE(p.state().x.allFinite()) << line;
+      const int done = half * (kEvents / 2) + e + 1;
+      if (done == kBaselineAt) baseline = resident_bytes();
+      if (done > kBaselineAt) peak = std::max(peak, resident_bytes());
+    }
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double growth = static_cast<double>(peak) / static_cast<double>(baseline) - 1.0;
+  std::printf("soak: %d events, %d frames, %d random saves in %.1f s; RSS %.1f MB at event %d, peak %.1f MB after (%+.2f%%)\n",
+              kEvents, frames, saves, seconds, baseline / 1e6, kBaselineAt, peak / 1e6, 100 * growth);
+  EXPECT_LT(growth, 0.05) << "resident memory grew from " << baseline << " to " << peak << " bytes";
+}
+
 }  // namespace
 }  // namespace physface
