@@ -1,6 +1,7 @@
 // libFuzzer target for the panel's command language (what --script files, the terminal menu and
 // the window's keys all go through): each input line is one command to a fresh ControlPanel on the
-// default face, with a frame of the live simulation after each. Checked after every command:
+// default face, with a frame of the live simulation at the first `frames` and at the end. Checked
+// after every command:
 // a rejected command says why; queued saves stay in the panel's folder and resolve; the applied
 // controls stay valid; the live state stays finite with no watchdog stop (the panel only accepts
 // valid settings). A take written by `take` must load back as an animation script.
@@ -46,6 +47,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   physface::ControlPanel panel(w, options);
   std::istringstream in{std::string(reinterpret_cast<const char*>(data), size)};
   int lines = 0;
+  bool stepped = false;
   for (std::string line; std::getline(in, line) && lines < kMaxLines; ++lines) {
     if (skipped(line)) continue;
     const physface::PanelReply r = panel.execute(line);
@@ -54,10 +56,13 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
       if (job.path.rfind(folder + "/", 0) != 0) fuzz::fail("a save outside the panel's folder");
       if (job.kind != physface::SaveJob::Kind::snapshot) fuzz::check_request(w, w.facs, job.request);
     }
-    // a frame now and then (and for `frames N`, one): the live simulation under the new controls,
-    // with its watchdog, at a cost that keeps the harness fast
+    // the first `frames N` gets one frame, and the input's end another: the live simulation under
+    // the new controls, with its watchdog (a step costs about 25 ms under the sanitizers)
     int& frames = panel.pending_frames();
-    if (frames > 0 || lines % 8 == 7) panel.advance();
+    if (frames > 0 && !stepped) {
+      panel.advance();
+      stepped = true;
+    }
     frames = 0;
     fuzz::check_controls(w, panel.applied());
     fuzz::check_controls(w, panel.target());

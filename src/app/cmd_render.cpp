@@ -44,16 +44,18 @@ void check_png_path(const std::string& path) {
 bool settle_or_report(const World& w, const ControlRequest& req, const std::string& what, SettleResult* r) {
   if (Status s = settle(w, req, r, progress_every(10.0, std::cerr, w), static_progress_every(10.0, std::cerr, w)); !s)
     throw UsageError{s.message};
-  if (!r->note.empty()) std::cerr << "physface: " << what << ": " << r->note << "\n";
+  // a failure is one line: the static solve's fallback, if any, goes into it
+  const std::string after = r->note.empty() ? "" : " (" + r->note + ")";
   if (!r->summary.usable()) {
-    std::cerr << "physface: " << what << ": " << r->summary.message << "\n";
+    std::cerr << "physface: " << what << ": " << r->summary.message << after << "\n";
     return false;
   }
   if (Index bad = first_inverted_element(w.model, r->state); bad >= 0) {
     std::cerr << "physface: " << what << ": " << describe_element(w.model, bad)
-              << " is inverted at equilibrium; not writing it. Lower the contractions or raise the volume stiffness\n";
+              << " is inverted at equilibrium; not writing it. Lower the contractions or raise the volume stiffness" << after << "\n";
     return false;
   }
+  if (!r->note.empty()) std::cerr << "physface: " << what << ": " << r->note << "\n";
   return true;
 }
 

@@ -191,17 +191,19 @@ Runner add_equilibrium(CLI::App& app) {
     SettleResult r;
     if (Status s = settle(w, request, &r, progress_every(10.0, std::cerr, w), static_progress_every(10.0, std::cerr, w)); !s)
       throw UsageError{s.message};
-    if (!r.note.empty()) std::cerr << "physface: " << r.note << "\n";
+    // a failure is one line: the static solve's fallback, if any, goes into it
+    const std::string after = r.note.empty() ? "" : " (" + r.note + ")";
     const auto& sum = r.summary;
     if (!sum.usable()) {
-      std::cerr << "physface: " << sum.message << "\n";
+      std::cerr << "physface: " << sum.message << after << "\n";
       return 3;
     }
     if (Index bad = first_inverted_element(w.model, r.state); bad >= 0) {
       std::cerr << "physface: scene '" << w.scene.name << "': " << describe_element(w.model, bad)
-                << " is inverted at equilibrium; not writing it. Lower the contractions or raise the volume stiffness\n";
+                << " is inverted at equilibrium; not writing it. Lower the contractions or raise the volume stiffness" << after << "\n";
       return 3;
     }
+    if (!r.note.empty()) std::cerr << "physface: " << r.note << "\n";
     if (Status s = write_mesh(*out, surface_positions(w.model, r.state), w.model.surface.triangles); !s)
       throw UsageError{s.message};
     if (!json->empty()) {

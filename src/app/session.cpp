@@ -21,6 +21,8 @@ Status load_world(const std::string& scene_name, const std::vector<std::string>&
   std::string why;
   if (!sc.sim.is_valid(&why)) return Status::error(sc.source + ": sim: " + why);
   if (!sc.equilibrium.is_valid(&why)) return Status::error(sc.source + ": equilibrium: " + why);
+  // the lattice's own checks, named after the scene file that sets them
+  if (sc.kind != SceneKind::lattice && !sc.lattice.is_valid(&why)) return Status::error(sc.source + ": lattice: " + why);
   switch (sc.kind) {
     case SceneKind::lattice:
       if (Status s = build_box_lattice(sc.box, w->model); !s) return Status::error(sc.source + ": " + s.message);
@@ -33,6 +35,7 @@ Status load_world(const std::string& scene_name, const std::vector<std::string>&
     case SceneKind::face: {
       TriMesh mesh;
       if (Status s = read_mesh(sc.mesh_path, &mesh, w->warnings); !s) return s;
+      if (!sc.lattice.fits(mesh, &why)) return Status::error(sc.source + ": lattice: " + why + "; the face: " + sc.mesh_path);
       if (sc.refine == 0) {
         if (Status s = build_face_model(sc.mesh_path, mesh, sc.lattice, w->model, w->warnings); !s) return s;
         break;

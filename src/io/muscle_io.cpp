@@ -111,6 +111,14 @@ Status load_muscle_set(const std::string& path, const FaceModel& model, MuscleSe
             const Real travel = t.real("max_displacement", 1.0, 0.0, {}, true);
             const Real length = (m.emergence - m.attachment).norm();
             if (length > 0) m.strength = travel / length;
+            // no muscle drags skin across a quarter of the face (the default face's largest travel
+            // is 3.3 cm of its 21 cm): beyond that a value is a typo, and it would tear the lattice
+            const Real size = model.node_rest.size() ? (model.node_rest.rowwise().maxCoeff() - model.node_rest.rowwise().minCoeff()).norm() : 0.0;
+            if (travel > 0.25 * size) {
+              std::ostringstream why;
+              why << travel << " is more than a quarter of the face's size (" << size << ", so at most " << 0.25 * size << ")";
+              t.fail(*t.node("max_displacement"), "max_displacement", why.str());
+            }
           }
         }
         if (m.type == MuscleType::sheet) {

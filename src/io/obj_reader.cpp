@@ -1,6 +1,8 @@
-// A strict OBJ reader: `v` and `f` statements, everything else (vt, vn, g, o, s, usemtl, mtllib, l,
-// comments, ...) ignored. Every number must be a whole token, every corner index must name a vertex
-// the file defines, and the text must be text (a NUL byte means this is not an OBJ file).
+// A strict OBJ reader: `v` and `f` statements; the format's other statements (vt, vn, g, o, s,
+// usemtl, mtllib, l, curves and surfaces, ...) and comments ignored, and any other word refused (a
+// mistyped `v` or `f` would silently drop its vertex or face). Every number must be a whole token,
+// every corner index must name a vertex the file defines, and the text must be text (a NUL byte
+// means this is not an OBJ file).
 #include <charconv>
 #include <cmath>
 
@@ -59,6 +61,18 @@ void for_each_line(std::string_view bytes, F&& f) {
   }
 }
 
+// the statements of the OBJ format (Wavefront's specification, appendix B1) that carry nothing a
+// surface mesh needs
+bool ignored_statement(std::string_view word) {
+  static constexpr std::string_view kIgnored[] = {
+      "vt", "vn", "vp", "l", "p", "o", "g", "s", "mg", "usemtl", "mtllib", "cstype", "deg", "bmat", "step",
+      "curv", "curv2", "surf", "parm", "trim", "hole", "scrv", "sp", "end", "con", "bevel", "c_interp",
+      "d_interp", "lod", "shadow_obj", "trace_obj", "ctech", "stech", "maplib", "usemap"};
+  for (std::string_view k : kIgnored)
+    if (word == k) return true;
+  return word[0] == '#';
+}
+
 }  // namespace
 
 Status parse_obj(std::string_view bytes, const std::string& source, RawMesh* mesh) {
@@ -114,6 +128,13 @@ Status parse_obj(std::string_view bytes, const std::string& source, RawMesh* mes
       }
       for (std::size_t k = 2; k < corners.size(); ++k)  // a polygon is split into a fan of triangles
         out.triangles.push_back({corners[0], corners[k - 1], corners[k]});
+      return true;
+    }
+    if (!ignored_statement(words[0])) {
+      std::string why = "'";  // appended, not "lit" + string: GCC 12's -Wrestrict false positive
+      why += printable(words[0]);
+      why += "' is not an OBJ statement";
+      return fail(why);
     }
     return true;
   });

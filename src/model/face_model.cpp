@@ -88,12 +88,28 @@ bool LatticeSpec::is_valid(std::string* why) const {
   auto fail = [&](const std::string& s) { if (why) *why = s; return false; };
   if (!(dermis_depth > 0)) return fail("dermis_depth must be > 0");
   if (!(fascia_depth > 0)) return fail("fascia_depth must be > 0");
+  if (!(dermis_depth < fascia_depth)) return fail("dermis_depth must be less than fascia_depth (the dermis lies above the fascia)");
   if (!(bone_depth > fascia_depth)) return fail("bone_depth must be greater than fascia_depth");
   if (!(node_mass > 0) || !std::isfinite(node_mass)) return fail("node_mass must be > 0");
   if (!(damping >= 0) || !std::isfinite(damping)) return fail("damping must be >= 0");
   if (!gravity.allFinite()) return fail("gravity must be finite");
   return layer_valid(epidermis, "epidermis", why) && layer_valid(dermis, "dermis", why) &&
          layer_valid(subcutaneous, "subcutaneous", why) && layer_valid(muscle, "muscle", why);
+}
+
+bool LatticeSpec::fits(const TriMesh& mesh, std::string* why) const {
+  if (mesh.n_vertices() == 0) return true;
+  // tissue deeper than a quarter of the face is a typo (the default face's bone lies 0.8 below a
+  // face 25.5 across): its columns would cross the head and the solver grind on a meaningless lattice
+  const Real size = (mesh.vertices.rowwise().maxCoeff() - mesh.vertices.rowwise().minCoeff()).norm();
+  if (bone_depth <= 0.25 * size) return true;
+  if (why) {
+    std::ostringstream msg;
+    msg << "bone_depth " << bone_depth << " is more than a quarter of the face's size (" << size << ", so at most "
+        << 0.25 * size << ")";
+    *why = msg.str();
+  }
+  return false;
 }
 
 LatticeSpec refined_lattice_spec(const LatticeSpec& input, int levels) {
@@ -143,6 +159,7 @@ Status build_face_model(const std::string& source, const TriMesh& mesh, const La
   std::string why;
   if (!spec.is_valid(&why)) return Status::error(source + ": lattice: " + why);
   const Index nv = mesh.n_vertices(), nt = mesh.n_triangles();
+  if (!spec.fits(mesh, &why)) return Status::error(source + ": lattice: " + why);
   FaceModel m;
   m.surface = mesh;
   m.n_surface = nv;

@@ -99,6 +99,28 @@ TEST(BadInput, EachGetsOneClearLineExitTwoAndNoOutput) {
   EXPECT_NE(r.output.find("/nonexistent_dir"), std::string::npos) << r.output;
 }
 
+// analyze on a file that is no video: one line naming it, exit 2, nothing written, and under the
+// sanitizers no leak report. OpenCV's video probing leaks from a plugin module it unloads again;
+// only the slow unwinder's stacks reach libopencv_videoio for the suppression (scripts/lsan.supp),
+// so this run asks for it (the option means nothing outside a sanitizer build)
+TEST(BadInput, AnalyzeOnANonVideoSaysSoWithoutALeak) {
+  const std::string text = tmp("text.mp4"), garbage = tmp("garbage.mp4"), out = tmp("nonvideo_out");
+  std::ofstream(text) << "not a video at all\n";
+  {
+    std::ofstream g(garbage, std::ios::binary);
+    for (int i = 0; i < 4096; ++i) g.put(static_cast<char>((i * 7919) & 0xff));
+  }
+  for (const std::string& f : {text, garbage}) {
+    fs::remove_all(out);
+    const CliRun r = physface::test::run_shell("ASAN_OPTIONS=${ASAN_OPTIONS:-}:fast_unwind_on_malloc=0 " + std::string(PHYSFACE_BINARY) +
+                                               " analyze " + f + " --auto-init -o " + out);
+    EXPECT_EQ(r.code, 2) << r.output;
+    EXPECT_EQ(lines(r.output), 1) << r.output;
+    EXPECT_NE(r.output.find(f + ": cannot be opened as a video"), std::string::npos) << r.output;
+    EXPECT_FALSE(fs::exists(out));
+  }
+}
+
 // --summary-json: its directory is checked before the run; the mesh and its summary are written
 // both or neither
 TEST(BadInput, SummaryJsonPathIsCheckedFirstAndWrittenWithTheMesh) {

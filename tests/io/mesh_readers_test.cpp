@@ -198,6 +198,9 @@ INSTANTIATE_TEST_SUITE_P(
         Hostile{"far.obj", "v 0 0 0\nv 1 0 0\nv 0 1e30 0\nf 1 2 3\n", "vertex 2 has coordinate"},
         Hostile{"overflow.obj", "v 0 0 0\nv 1 0 0\nv 0 1e999 0\nf 1 2 3\n", "vertex 2 has a NaN or infinite"},
         Hostile{"points.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no 'f' faces"},
+        // found by scripts/mutate: a mistyped keyword silently dropped its vertex or face
+        Hostile{"keyword.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n9 0 0 1\nf 1 2 3\n", ":4: '9' is not an OBJ statement"},
+        Hostile{"junk.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\n[scene]\nf 1 2 3\n", ":4: '[scene]' is not an OBJ statement"},
         Hostile{"more.ply", kMore.c_str(), ":13: vertex 3 has 4 values, the header declares 3"},
         Hostile{"huge.ply", kHuge.c_str(), "more than the 0 bytes after the header can hold"},
         Hostile{"nan.ply", kPlyNan.c_str(), "vertex 1 has a NaN or infinite coordinate"},

@@ -264,6 +264,8 @@ struct LatticeSpec {
   Vec3 gravity = Vec3::Zero();
 
   bool is_valid(std::string* why) const;
+  /// The depths fit the mesh: the bone at most a quarter of its bounding box diagonal deep.
+  bool fits(const TriMesh& mesh, std::string* why) const;
 };
 
 /// The tissue constants of a lattice refined `levels` times by midpoint subdivision, so that it
