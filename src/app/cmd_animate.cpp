@@ -163,6 +163,16 @@ Runner add_animate(CLI::App& app) {
       Controls c;
       if (Status s = resolve_controls(w.rig, w.facs, e.request, &c); !s) throw UsageError{e.source + ": " + s.message};
     }
+    // the dynamic run's step count in checked form, against the scene's step budget
+    if (*dynamics != "quasi-static") {
+      const SimOptions& sim = w.scene.sim;
+      if (const Real steps = sim.steps_for(timeline.duration); !(steps <= static_cast<Real>(sim.max_steps))) {
+        std::ostringstream msg;
+        msg << *script << ": script.duration " << timeline.duration << " at a step of " << sim.dt << " is " << steps
+            << " steps, more than sim.max_steps = " << sim.max_steps << "; raise the dt, or raise sim.max_steps";
+        throw UsageError{msg.str()};
+      }
+    }
     std::unique_ptr<RigRecorder> rig;
     if (to_rig) {
       rig = std::make_unique<RigRecorder>();

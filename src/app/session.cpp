@@ -72,9 +72,20 @@ Status load_world(const std::string& scene_name, const std::vector<std::string>&
 
 namespace {
 
-// the dynamic ramp's step budget: 0.5 s at dt 0.02 is 25 steps, at refine 4 6,400; beyond 10^7 a
-// dt or ramp_time is a mistake, refused before any work
-constexpr std::int64_t kMaxRampSteps = 10'000'000;
+// the most steps a dynamic settle may take from fraction f0 of the controls: its ramp and max_time
+Real dynamic_step_bound(const World& w, Real f0) {
+  const SimOptions& opt = w.scene.sim;
+  return opt.steps_for(w.scene.equilibrium.ramp_time * (1 - f0)) + opt.steps_for(w.scene.equilibrium.max_time);
+}
+
+std::string step_budget_message(const World& w, Real steps) {
+  std::ostringstream msg;
+  msg << w.scene.source << ": equilibrium.ramp_time " << w.scene.equilibrium.ramp_time << " and max_time "
+      << w.scene.equilibrium.max_time << " at a step of " << w.scene.sim.dt << " could take " << steps
+      << " steps, more than sim.max_steps = " << w.scene.sim.max_steps
+      << "; raise the dt, lower max_time or ramp_time, or raise sim.max_steps";
+  return msg.str();
+}
 
 // Newton's polish of a static solve: far below any tolerance a user sets, above round-off
 constexpr Real kPolishTolerance = 1e-10;
@@ -92,10 +103,16 @@ Controls scaled_controls(const Controls& full, Real f) {
 EquilibriumSummary settle_dynamic(const World& w, const Controls& controls, Real f0, SimState& state, SimScratch& scratch,
                                   const EquilibriumProgress& progress) {
   const SimOptions& opt = w.scene.sim;
-  const Real ramp = w.scene.equilibrium.ramp_time * (1 - f0);
-  // the step count in checked form: a dt of 1e-300 must not overflow it, nor 1e-9 run for hours silently
-  const Real wanted = std::ceil(ramp / opt.dt);
-  const auto ramp_steps = wanted <= static_cast<Real>(kMaxRampSteps) ? static_cast<std::int64_t>(wanted) : kMaxRampSteps + 1;
+  // the step counts in checked form: a dt of 1e-300 must not overflow them, nor 1e-9 run for hours
+  // silently (a dynamic settle is refused up front; a static solve's fallback ends here, unsettled)
+  if (const Real bound = dynamic_step_bound(w, f0); !(bound <= static_cast<Real>(opt.max_steps))) {
+    EquilibriumSummary sum;
+    sum.termination = Termination::max_time;
+    sum.sim_time = state.t;
+    sum.message = step_budget_message(w, bound);
+    return sum;
+  }
+  const auto ramp_steps = static_cast<std::int64_t>(opt.steps_for(w.scene.equilibrium.ramp_time * (1 - f0)));
   const int check_every = w.scene.equilibrium.check_every;
   for (std::int64_t k = 1; k <= ramp_steps; ++k) {
     const Real f = f0 + (1 - f0) * static_cast<Real>(k) / static_cast<Real>(ramp_steps);
@@ -133,13 +150,8 @@ Status settle(const World& w, const ControlRequest& request, SettleResult* out, 
   out->statics = StaticSummary{};
   out->note.clear();
   if (eq.solver == EquilibriumSolver::dynamic) {
-    const Real ramp_steps = std::ceil(eq.ramp_time / w.scene.sim.dt);
-    if (!(ramp_steps <= static_cast<Real>(kMaxRampSteps))) {
-      std::ostringstream msg;
-      msg << w.scene.source << ": equilibrium.ramp_time " << eq.ramp_time << " at sim.dt " << w.scene.sim.dt << " is "
-          << ramp_steps << " steps, more than the " << kMaxRampSteps << " a ramp may take; raise the dt or shorten the ramp";
-      return Status::error(msg.str());
-    }
+    if (const Real bound = dynamic_step_bound(w, 0); !(bound <= static_cast<Real>(w.scene.sim.max_steps)))
+      return Status::error(step_budget_message(w, bound));
     out->summary = settle_dynamic(w, out->controls, 0, out->state, scratch, progress);
     return Status::success();
   }

@@ -155,6 +155,7 @@ Status load_scene(const std::string& name_or_path, const std::vector<std::string
       scene.sim.cg_tolerance = t.real("cg_tolerance", scene.sim.cg_tolerance, 0.0, 1.0, true);
       scene.sim.cg_max_iterations = t.integer("cg_max_iterations", scene.sim.cg_max_iterations, 1, 100000);
       scene.sim.threads = static_cast<int>(t.integer("threads", scene.sim.threads, 1, SimOptions::kMaxThreads));
+      scene.sim.max_steps = t.integer("max_steps", scene.sim.max_steps, 1, 1e12);
       t.done();
     }
     {

@@ -55,6 +55,7 @@ bool SimOptions::is_valid(std::string* why) const {
   else if (!(cg_tolerance > 0 && cg_tolerance < 1)) msg << "cg_tolerance must lie in (0, 1)";
   else if (cg_max_iterations < 1) msg << "cg_max_iterations must be >= 1";
   else if (threads < 1 || threads > kMaxThreads) msg << "threads must lie in 1.." << kMaxThreads << " (got " << threads << ")";
+  else if (max_steps < 1) msg << "max_steps must be >= 1 (got " << max_steps << ")";
   if (msg.str().empty()) return true;
   if (why) *why = msg.str();
   return false;

@@ -271,7 +271,12 @@ TEST(HostileArguments, AreRefusedUpFrontWithOneLineAndNoOutput) {
       {"equilibrium --dt 0 -o " + out, 2, "sim.dt: 0 is out of range"},
       {"equilibrium --dt -0 -o " + out, 2, "sim.dt: -0 is out of range"},
       {"equilibrium -o " + out + " --summary-json " + out, 2, "the same file as the output"},
-      {"equilibrium --solver dynamic --dt 1e-300 -o " + out, 2, "steps, more than the 10000000 a ramp may take"},
+      {"equilibrium --solver dynamic --dt 1e-300 -o " + out, 2, "steps, more than sim.max_steps = 10000000"},
+      // the budget counts max_time too (a 1e-7 ramp alone is 5e6 steps), and it is the scene's to set
+      {"equilibrium --solver dynamic --dt 1e-7 -o " + out, 2, "could take 4.005e+09 steps, more than sim.max_steps"},
+      {"equilibrium --solver dynamic --set sim.max_steps=1000 -o " + out, 2, "could take 20025 steps, more than sim.max_steps = 1000"},
+      {"animate --no-render --script " + std::string(PHYSFACE_ASSET_DIR) + "/scripts/smile_then_surprise.toml --dt 1e-300 -o " + out + "/", 2,
+       "script.duration 3 at a step of 1e-300 is 3e+300 steps, more than sim.max_steps"},
       {"equilibrium --solver dynamic --dt 0.2 --set equilibrium.ramp_time=50.0 --expression surprise -o " + out, 3,
        "diverged at step 10"},
       {"compare " + golden("lattice.obj") + " " + golden("lattice.obj") + " --tol nan", 2, "--tol nan: must be a finite"},

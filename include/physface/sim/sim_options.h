@@ -1,4 +1,6 @@
 #pragma once
+#include <cmath>
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -45,8 +47,13 @@ struct SimOptions {
   // for any count. 1..kMaxThreads.
   int threads = 1;
   static constexpr int kMaxThreads = 64;
+  // the step budget: a run whose dt implies more steps (a dynamic settle's ramp plus max_time, an
+  // animation's duration) is refused before any work; 10^7 is 200 s at refine 4's dt with room
+  std::int64_t max_steps = 10'000'000;
 
   bool is_valid(std::string* why) const;
+  /// Steps of dt that `seconds` of simulated time take, as a real number (no overflow for any dt).
+  Real steps_for(Real seconds) const { return std::ceil(seconds / dt); }
 };
 
 /// How a still reaches its equilibrium: `lbfgs` (named "static", the default) and `newton` solve
