@@ -288,7 +288,18 @@ Runner add_animate(CLI::App& app) {
       return script_cadence ? f * frame_every
                             : static_cast<std::int64_t>(std::llround(static_cast<double>(f) * *speed / (out_fps * opt.dt)));
     };
+    auto last_progress = std::chrono::steady_clock::now();
     for (std::int64_t k = 0; k <= n_steps; ++k) {
+      // a long run says how far it is, every 10 s of wall time, as the settles do
+      if (k % 256 == 0) {
+        const auto now = std::chrono::steady_clock::now();
+        if (now - last_progress >= std::chrono::seconds(10)) {
+          std::cerr << "physface: animating: t = " << state.t << " of " << timeline.duration << " s, " << k << " of " << n_steps
+                    << " steps, " << frames << " frames, "
+                    << std::lround(std::chrono::duration<double>(now - t0).count()) << " s" << std::endl;
+          last_progress = now;
+        }
+      }
       // the controls follow the script at every step; the physics takes them from there
       if (Status s = resolve_controls(w.rig, w.facs, timeline.at(state.t), &controls); !s) throw UsageError{s.message};
       apply_controls(m, w.rig, controls, state);

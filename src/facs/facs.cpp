@@ -96,7 +96,9 @@ Status parse_muscle_arg(const std::string& text, ControlRequest::Muscle* out) {
   return Status::success();
 }
 
-Status resolve_controls(const MuscleRig& rig, const FacsTable& facs, const ControlRequest& req, Controls* out) {
+namespace {
+
+Status resolve_request(const MuscleRig& rig, const FacsTable& facs, const ControlRequest& req, Controls* out) {
   Controls c;
   c.contraction.assign(rig.n_muscles(), 0.0);
   Real jaw = 0;
@@ -171,6 +173,15 @@ Status resolve_controls(const MuscleRig& rig, const FacsTable& facs, const Contr
   c.jaw_deg = rig.jaw.enabled ? std::clamp(jaw, rig.jaw.min_deg, rig.jaw.max_deg) : 0.0;
   *out = std::move(c);
   return Status::success();
+}
+
+}  // namespace
+
+Status resolve_controls(const MuscleRig& rig, const FacsTable& facs, const ControlRequest& req, Controls* out) {
+  Status s = resolve_request(rig, facs, req, out);
+  // a name quoted from a script, batch file or panel line may hold a line break: one line still
+  if (!s) s.message = one_line(s.message);
+  return s;
 }
 
 }  // namespace physface

@@ -116,7 +116,7 @@ Status load_batch(const std::string& path, const std::string& default_view, std:
   try {
     return read_batch(path, default_view, stills);
   } catch (const BatchError& e) {
-    return Status::error(e.message);
+    return Status::error(one_line(e.message));  // names quoted from the file may hold line breaks
   }
 }
 

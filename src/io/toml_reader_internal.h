@@ -37,10 +37,10 @@ class TomlTable {
   std::string key_path(const std::string& key) const { return path_.empty() ? key : path_ + "." + key; }
   std::string where(const toml::node& n) const { return toml_where(file_, n.source()); }
   [[noreturn]] void fail(const toml::node& n, const std::string& key, const std::string& what) const {
-    throw TomlError{where(n) + ": " + key_path(key) + ": " + what};
+    throw TomlError{one_line(where(n) + ": " + key_path(key) + ": " + what)};  // names and values are quoted
   }
   [[noreturn]] void fail_table(const std::string& what) const {
-    throw TomlError{toml_where(file_, table_.source()) + ": " + (path_.empty() ? "" : path_ + ": ") + what};
+    throw TomlError{one_line(toml_where(file_, table_.source()) + ": " + (path_.empty() ? "" : path_ + ": ") + what)};
   }
 
   bool has(const std::string& key) const { return table_.contains(key); }
@@ -143,7 +143,7 @@ class TomlTable {
   void done() const {
     for (const auto& [k, v] : table_) {
       const std::string key(k.str());
-      if (!used_.count(key)) throw TomlError{where(v) + ": " + key_path(key) + ": unknown key"};
+      if (!used_.count(key)) throw TomlError{one_line(where(v) + ": " + key_path(key) + ": unknown key")};
     }
   }
 
