@@ -35,6 +35,13 @@ bool default_face_decor(const World& world, FaceDecor* out) {
   Status s;
   *out = make_face_decor(world.model.surface.vertices, mediapipe_face_feature_ids(), &s);
   if (!s.ok) return false;
+  if (world.model.has_eyes) {  // the balls the lids slide over, from the muscle file's rings
+    out->eyes = true;
+    out->eye_centre = {world.model.eyes.eye[0].centre, world.model.eyes.eye[1].centre};
+    out->eye_radius = world.model.eyes.eye[0].radius;
+    out->iris_radius = world.model.eyes.iris_radius;
+    out->gaze = world.model.eyes.gaze;
+  }
   if (world.model.has_jaw) {
     out->jaw_pivot = world.model.jaw_pivot;
     out->jaw_axis = world.model.jaw_axis;

@@ -81,6 +81,22 @@ Status load_muscle_set(const std::string& path, const FaceModel& model, MuscleSe
           j.fail(*rn, "region", "vertex " + std::to_string(v) + " is outside the mesh (0.." + std::to_string(model.n_surface - 1) + ")");
       j.done();
     }
+    if (top.has("eyes")) {
+      TomlTable e = top.sub("eyes");
+      spec.eyes.enabled = e.boolean("enabled", true);
+      spec.eyes.contact_stiffness = e.real("contact_stiffness", spec.eyes.contact_stiffness, 0.0, 1000.0);
+      for (const char* key : {"right_ring", "left_ring"}) {
+        const toml::node* rn = e.node(key);
+        if (!rn) e.fail_table(std::string("needs '") + key + "' (the eye opening's contour, surface vertex ids)");
+        auto ids = e.index_list(key);
+        if (ids.size() < 3) e.fail(*rn, key, "needs at least 3 vertex ids");
+        for (Index v : ids)
+          if (v < 0 || v >= model.n_surface)
+            e.fail(*rn, key, "vertex " + std::to_string(v) + " is outside the mesh (0.." + std::to_string(model.n_surface - 1) + ")");
+        (std::string(key) == "right_ring" ? spec.eyes.right_ring : spec.eyes.left_ring) = std::move(ids);
+      }
+      e.done();
+    }
     if (const toml::node* mn = top.node("muscle")) {
       const toml::array* arr = mn->as_array();
       if (!arr) top.fail(*mn, "muscle", "expected [[muscle]] tables");

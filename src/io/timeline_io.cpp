@@ -6,6 +6,10 @@ namespace physface {
 
 namespace {
 constexpr Real kMaxScriptSeconds = 3600.0;  // the longest script, and the latest time an event may name
+// AU 45 (blink) given only its start: a spontaneous blink's time course (closing 0.1 s, closed
+// 0.05 s, opening 0.15 s, as the eyelid literature has it: opening is the slower phase)
+constexpr int kBlinkAu = 45;
+constexpr Real kBlinkClosing = 0.10, kBlinkClosed = 0.05, kBlinkOpening = 0.15;
 }  // namespace
 
 Status load_timeline(const std::string& path, Timeline* out) {
@@ -59,10 +63,19 @@ Status load_timeline(const std::string& path, Timeline* out) {
         if (kinds != 1) t.fail_table("each event sets exactly one of expression, au, muscle or jaw");
         // times within the longest script (release and end are absent to hold to the end)
         e.start = t.real("start", 0.0, 0.0, kMaxScriptSeconds);
-        e.apex = t.real("apex", e.start, 0.0, kMaxScriptSeconds);
-        e.release = t.has("release") ? t.real("release", 0.0, 0.0, kMaxScriptSeconds) : -1.0;
-        if (t.has("end") && !t.has("release")) t.fail_table("end needs a release (omit both to hold to the end)");
-        e.end = t.has("end") ? t.real("end", 0.0, 0.0, kMaxScriptSeconds) : e.release;
+        const bool blink = !e.request.aus.empty() && e.request.aus[0].id == kBlinkAu && !t.has("apex") &&
+                           !t.has("release") && !t.has("end");
+        if (blink) {
+          // a blink given only its start: the lids close in 0.1 s, stay 0.05 s and open in 0.15 s
+          e.apex = e.start + kBlinkClosing;
+          e.release = e.apex + kBlinkClosed;
+          e.end = e.release + kBlinkOpening;
+        } else {
+          e.apex = t.real("apex", e.start, 0.0, kMaxScriptSeconds);
+          e.release = t.has("release") ? t.real("release", 0.0, 0.0, kMaxScriptSeconds) : -1.0;
+          if (t.has("end") && !t.has("release")) t.fail_table("end needs a release (omit both to hold to the end)");
+          e.end = t.has("end") ? t.real("end", 0.0, 0.0, kMaxScriptSeconds) : e.release;
+        }
         const std::string interp = t.string("interpolation", "smooth", {"smooth", "linear"});
         e.interpolation = interp == "linear" ? Interpolation::linear : Interpolation::smooth;
         if (e.apex < e.start) t.fail_table("apex must not come before start");

@@ -96,6 +96,20 @@ Status attach_muscles(const MuscleSetSpec& spec, FaceModel& model, MuscleRig& ri
   struct Entry { Index drive; Vec3 disp; };
   std::vector<std::vector<Entry>> per_muscle;
 
+  // the eyeballs and the lids' contact with them
+  model.has_eyes = false;
+  model.contact_nodes.clear();
+  model.contact_node_ball.clear();
+  model.lid_pairs.clear();
+  model.lid_pair_dir.clear();
+  if (spec.eyes.enabled) {
+    EyeFit fit;
+    if (Status s = fit_eyeballs(model.surface.vertices, spec.eyes.right_ring, spec.eyes.left_ring, &fit); !s)
+      return Status::error(spec.source + ": eyes: " + s.message);
+    if (Status s = attach_eye_contact(fit, spec.eyes.right_ring, spec.eyes.left_ring, spec.eyes.contact_stiffness, model); !s)
+      return Status::error(spec.source + ": eyes: " + s.message);
+  }
+
   // jaw first: drives in the jaw region follow the mandible
   model.has_jaw = spec.jaw.enabled;
   model.surface_on_jaw.assign(model.n_surface, 0);

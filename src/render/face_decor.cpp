@@ -9,6 +9,7 @@
 
 #include <Eigen/Geometry>
 
+#include "physface/model/eyes.h"
 #include "render_internal.h"
 
 namespace physface {
@@ -17,9 +18,6 @@ namespace {
 constexpr Real kPi = 3.14159265358979323846;
 
 // ---- fitting constants (fractions of the eye width W_e or the mouth width W_m) ----
-constexpr Real kEyeRadiusPerWidth = 0.55;   // eyeball radius: half the eye width and a bit
-constexpr Real kIrisRadiusPerWidth = 0.23;  // about 0.6 cm on the 2.6 cm wide canonical eye
-constexpr Real kEyeClearance = 0.03;        // of the radius: gap kept between lids and eyeball
 constexpr Real kToothHeightPerMouth = 0.22;
 constexpr Real kToothDepthPerMouth = 0.07;
 constexpr Real kTeethRecess = 0.07;         // biting edge behind the lips' midline, at the centre
@@ -36,13 +34,6 @@ Vec3 centroid(const Matrix3X& v, const std::vector<Index>& ids) {
   Vec3 c = Vec3::Zero();
   for (Index id : ids) c += v.col(id);
   return c / static_cast<Real>(ids.size());
-}
-
-Real widest_span(const Matrix3X& v, const std::vector<Index>& ids) {
-  Real span = 0;
-  for (Index a : ids)
-    for (Index b : ids) span = std::max(span, (v.col(a) - v.col(b)).norm());
-  return span;
 }
 
 // the contour's points, ordered from -x to +x
@@ -69,22 +60,6 @@ std::vector<Vec3> resample(const std::vector<Vec3>& polyline, int n) {
     out.push_back((1 - t) * polyline[segment - 1] + t * polyline[segment]);
   }
   return out;
-}
-
-// eyeball centre: on the line through the ring's centroid along the gaze, as far forward as it
-// can go (from half a radius in front of "one radius behind the centroid") while every surface
-// vertex stays outside the ball by the clearance: the ball fills the opening snugly and never
-// shows through the lids
-Vec3 place_eyeball(const Matrix3X& v, const Vec3& ring_centroid, const Vec3& gaze, Real radius) {
-  const Real clearance = radius * (1.0 + kEyeClearance);
-  const Vec3 start = ring_centroid - gaze * (0.5 * radius);
-  const Real step = 0.01 * radius;
-  for (int k = 0; k <= 250; ++k) {
-    const Vec3 centre = start - gaze * (step * k);
-    const Real nearest = (v.colwise() - centre).colwise().norm().minCoeff();
-    if (nearest >= clearance) return centre;
-  }
-  return start - gaze * (2.5 * radius);
 }
 
 Status check_ids(const std::vector<Index>& ids, const char* name, Index n_vertices) {
@@ -262,14 +237,17 @@ FaceDecor make_face_decor(const Matrix3X& rest, const FaceFeatureIds& ids, Statu
   // eyes: one radius for both, from the mean eye width, so a symmetric face stays symmetric
   Real eye_level = 0;
   if (has_eyes) {
-    const Vec3 right = centroid(rest, ids.right_eye_ring), left = centroid(rest, ids.left_eye_ring);
-    const Real width = 0.5 * (widest_span(rest, ids.right_eye_ring) + widest_span(rest, ids.left_eye_ring));
+    EyeFit fit;
+    if (Status s = fit_eyeballs(rest, ids.right_eye_ring, ids.left_eye_ring, &fit); !s) {
+      if (status) *status = Status::error("face decor: " + s.message);
+      return {};
+    }
     decor.eyes = true;
-    decor.eye_radius = kEyeRadiusPerWidth * width;
-    decor.iris_radius = kIrisRadiusPerWidth * width;
-    decor.eye_centre[0] = place_eyeball(rest, right, decor.gaze, decor.eye_radius);
-    decor.eye_centre[1] = place_eyeball(rest, left, decor.gaze, decor.eye_radius);
-    eye_level = 0.5 * (right.y() + left.y());
+    decor.eye_radius = fit.eye[0].radius;
+    decor.iris_radius = fit.iris_radius;
+    decor.gaze = fit.gaze;
+    decor.eye_centre = {fit.eye[0].centre, fit.eye[1].centre};
+    eye_level = 0.5 * (centroid(rest, ids.right_eye_ring).y() + centroid(rest, ids.left_eye_ring).y());
   }
 
   if (has_mouth) {

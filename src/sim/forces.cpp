@@ -1459,6 +1459,45 @@ void run_all(const Kernels& k, const FaceModel& m, int parts, ForceBuffers& b) {
     run_layout(k, top.parts[p], m.spring_law, parts, b.x4.data(), b.f4.data(), b.run_soa[p].data());
 }
 
+// the lids' contact with the eyeballs (FaceModel::contact_nodes) at positions of stride S (3: plain,
+// 4: AoS4) into forces of the same stride; with half >= 0 only that half's nodes of a partitioned
+// layout. A node inside its ball's contact radius R, at distance d from the centre, is pushed out
+// by k (R - d) along the radius.
+template <int S>
+void contact_forces(const FaceModel& m, const Real* __restrict x, Real* __restrict f, int half) {
+  const Real k = m.contact_stiffness;
+  for (std::size_t c = 0; c < m.contact_nodes.size(); ++c) {
+    const Index n = m.contact_nodes[c];
+    if (half >= 0 && m.force_layout.node_half[n] != half) continue;
+    const Eyeball& ball = m.contact_ball[m.contact_node_ball[c]];
+    const Real dx = x[S * n] - ball.centre.x(), dy = x[S * n + 1] - ball.centre.y(), dz = x[S * n + 2] - ball.centre.z();
+    const Real d2 = dx * dx + dy * dy + dz * dz;
+    if (!(d2 < ball.radius * ball.radius) || d2 == 0) continue;  // outside (or at the centre: no direction)
+    const Real d = std::sqrt(d2);
+    const Real push = k * (ball.radius - d) / d;
+    f[S * n] += push * dx, f[S * n + 1] += push * dy, f[S * n + 2] += push * dz;
+  }
+}
+
+// the lid margins' contact with each other (FaceModel::lid_pairs), strides as above; part -1: every
+// pair, 0 or 1: the pairs with both nodes in that half of a partitioned layout, 2: those across its cut
+template <int S>
+void lid_forces(const FaceModel& m, const Real* __restrict x, Real* __restrict f, int part) {
+  const Real k = m.contact_stiffness;
+  for (std::size_t p = 0; p < m.lid_pairs.size(); ++p) {
+    const Index u = m.lid_pairs[p][0], l = m.lid_pairs[p][1];
+    if (part >= 0) {
+      const int hu = m.force_layout.node_half[u], hl = m.force_layout.node_half[l];
+      if ((hu == hl ? hu : 2) != part) continue;
+    }
+    const Vec3& e = m.lid_pair_dir[p];
+    const Real g = (x[S * u] - x[S * l]) * e.x() + (x[S * u + 1] - x[S * l + 1]) * e.y() + (x[S * u + 2] - x[S * l + 2]) * e.z();
+    if (!(g < m.lid_gap)) continue;
+    const Real push = k * (m.lid_gap - g);
+    for (int c = 0; c < 3; ++c) f[S * u + c] += push * e[c], f[S * l + c] -= push * e[c];
+  }
+}
+
 // positions into x4 and gravity into f4 for nodes [lo, hi) (f4 is zero between calls)
 void start_nodes(const FaceModel& m, const Real* __restrict x, Real* __restrict x4, Real* __restrict f4, Index lo,
                  Index hi) {
@@ -1487,6 +1526,7 @@ void layout_forces_f4(const FaceModel& m, const Kernels& k, const Real* drive_ta
   }  // else f4 is already zero
   run_layout(k, m.force_layout, m.spring_law, 3, x4, f4, b.run_soa[0].data());
   if (m.has_drives()) k.drives(m.drives, drive_target, x4, f4, nullptr, 0);
+  if (m.has_eye_contact()) contact_forces<4>(m, x4, f4, -1), lid_forces<4>(m, x4, f4, -1);
 }
 
 // the same at positions x (copied into x4 first)
@@ -1526,6 +1566,7 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
     run_layout(k, top.parts[h], m.spring_law, 3, x4, fh[h], b.run_soa[h].data());
     if (m.has_drives())
       k.drives(m.drives, drive_target, x4, fh[h], b.half_drives[h].data(), static_cast<Index>(b.half_drives[h].size()));
+    if (m.has_eye_contact()) contact_forces<4>(m, x4, fh[h], h), lid_forces<4>(m, x4, fh[h], h);
   };
   // the input pass of one half's nodes (run by the thread that then runs that half: its positions
   // stay in that core's cache)
@@ -1542,7 +1583,10 @@ void partitioned_passes(const FaceModel& m, const Kernels& k, int n_passes, cons
       if (hi > lo) out(p, (own ? own : f4) + 4 * lo, own ? nullptr : f4b + 4 * lo, lo, hi);
     }
   };
-  auto cut = [&] { run_layout(k, top.parts[2], m.spring_law, 3, x4, f4, b.run_soa[2].data()); };
+  auto cut = [&] {
+    run_layout(k, top.parts[2], m.spring_law, 3, x4, f4, b.run_soa[2].data());
+    if (m.has_eye_contact()) lid_forces<4>(m, x4, f4, 2);
+  };
 #ifdef _OPENMP
   if (b.threads > 1) {
     // Two threads, but neither ever waits for work the other has not started: each phase holds two
@@ -1741,6 +1785,25 @@ void add_drive_forces(const FaceModel& model, const Real* x, const Real* target,
   }
 }
 
+void add_contact_forces(const FaceModel& model, const Real* x, Real* f) {
+  contact_forces<3>(model, x, f, -1);
+  lid_forces<3>(model, x, f, -1);
+}
+
+Real contact_energy(const FaceModel& model, const Real* x) {
+  Real energy = 0;
+  for (std::size_t c = 0; c < model.contact_nodes.size(); ++c) {
+    const Eyeball& ball = model.contact_ball[model.contact_node_ball[c]];
+    const Real gap = ball.radius - (at(x, model.contact_nodes[c]) - ball.centre).norm();
+    if (gap > 0) energy += 0.5 * model.contact_stiffness * gap * gap;
+  }
+  for (std::size_t p = 0; p < model.lid_pairs.size(); ++p) {
+    const Real g = (at(x, model.lid_pairs[p][0]) - at(x, model.lid_pairs[p][1])).dot(model.lid_pair_dir[p]);
+    if (g < model.lid_gap) energy += 0.5 * model.contact_stiffness * (model.lid_gap - g) * (model.lid_gap - g);
+  }
+  return energy;
+}
+
 void static_forces(const FaceModel& model, const Real* x, const Real* drive_target, Real* f, ForceBuffers& buffers) {
   if (model.force_layout.matches(model)) {
     const Kernels& k = kernels();
@@ -1766,6 +1829,7 @@ void static_forces(const FaceModel& model, const Real* x, const Real* drive_targ
   add_spring_forces(model, x, f);
   if (model.has_volume()) add_volume_forces(model, x, f);
   if (model.has_drives()) add_drive_forces(model, x, drive_target, f);
+  if (model.has_eye_contact()) add_contact_forces(model, x, f);
 }
 
 void eval_acceleration(const FaceModel& model, const Real* x, const Real* v, const Real* drive_target, Real* f,
@@ -1847,6 +1911,7 @@ Real potential_energy(const FaceModel& model, const Real* x, const Real* drive_t
     energy += 0.5 * model.drives[d].stiffness * (at(x, model.drives[d].node) - at(drive_target, static_cast<Index>(d))).squaredNorm();
   if (model.has_gravity)
     for (Index n = 0; n < model.n_nodes; ++n) energy -= model.node_mass[n] * model.gravity.dot(at(x, n));
+  if (model.has_eye_contact()) energy += contact_energy(model, x);
   return energy;
 }
 

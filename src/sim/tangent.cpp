@@ -32,6 +32,10 @@ TangentCache* build_tangent_cache(const FaceModel& model) {
   for (const auto& e : model.volumes)
     for (int a = 0; a < e.n_nodes; ++a)
       for (int b = 0; b < e.n_nodes; ++b) block(e.node[a], e.node[b]);
+  for (const auto& pair : model.lid_pairs) {
+    block(pair[0], pair[1]);
+    block(pair[1], pair[0]);
+  }
   c->A.resize(c->n_dofs, c->n_dofs);
   c->A.setFromTriplets(trip.begin(), trip.end());
   c->A.makeCompressed();
@@ -55,6 +59,9 @@ TangentCache* build_tangent_cache(const FaceModel& model) {
     for (int a = 0; a < e.n_nodes; ++a)
       for (int b = 0; b < e.n_nodes; ++b) c->volume_block[v].push_back(offset(e.node[a], e.node[b]));
   }
+  c->lid_block.resize(model.lid_pairs.size());
+  for (std::size_t p = 0; p < model.lid_pairs.size(); ++p)
+    c->lid_block[p] = {offset(model.lid_pairs[p][0], model.lid_pairs[p][1]), offset(model.lid_pairs[p][1], model.lid_pairs[p][0])};
   c->rhs.setZero(c->n_dofs);
   c->dv.setZero(c->n_dofs);
   return c;
@@ -138,6 +145,38 @@ void add_tangent(const FaceModel& model, const Real* x, TangentCache& c, Real sc
   for (const DriveNode& d : model.drives)
     if (c.dof_of_node[d.node] >= 0)
       add_tangent_block(c, c.diag_block[d.node], d.stiffness * Eigen::Matrix3d::Identity(), scale, c.dof_of_node[d.node]);
+  // eye contact: k along the radius; across it the push's turn, -k (R - d) / d, is negative (kept
+  // only when exact)
+  if (model.has_eye_contact())
+    for (std::size_t k = 0; k < model.contact_nodes.size(); ++k) {
+      const Index n = model.contact_nodes[k];
+      if (c.dof_of_node[n] < 0) continue;
+      const Eyeball& ball = model.contact_ball[model.contact_node_ball[k]];
+      const Vec3 r = Vec3(x[3 * n], x[3 * n + 1], x[3 * n + 2]) - ball.centre;
+      const Real d = r.norm();
+      if (!(d < ball.radius) || d == 0) continue;
+      const Vec3 u = r / d;
+      const Eigen::Matrix3d uu = u * u.transpose();
+      Eigen::Matrix3d B = model.contact_stiffness * uu;
+      if (exact) B -= model.contact_stiffness * (ball.radius - d) / d * (Eigen::Matrix3d::Identity() - uu);
+      add_tangent_block(c, c.diag_block[n], B, scale, c.dof_of_node[n]);
+    }
+  // the lids' pairs: k e e^T on each end's own block, minus it across
+  if (model.has_eye_contact())
+    for (std::size_t p = 0; p < model.lid_pairs.size(); ++p) {
+      const Index u = model.lid_pairs[p][0], l = model.lid_pairs[p][1];
+      const Vec3& e = model.lid_pair_dir[p];
+      const Real g = (Vec3(x[3 * u], x[3 * u + 1], x[3 * u + 2]) - Vec3(x[3 * l], x[3 * l + 1], x[3 * l + 2])).dot(e);
+      if (!(g < model.lid_gap)) continue;
+      const Eigen::Matrix3d B = model.contact_stiffness * e * e.transpose();
+      const Index du = c.dof_of_node[u], dl = c.dof_of_node[l];
+      if (du >= 0) add_tangent_block(c, c.diag_block[u], B, scale, du);
+      if (dl >= 0) add_tangent_block(c, c.diag_block[l], B, scale, dl);
+      if (du >= 0 && dl >= 0) {
+        add_tangent_block(c, c.lid_block[p][0], B, -scale, dl);
+        add_tangent_block(c, c.lid_block[p][1], B, -scale, du);
+      }
+    }
 }
 
 }  // namespace physface

@@ -22,6 +22,7 @@ struct TangentCache {
   std::vector<std::array<int, 4>> spring_block;    // blocks ii, jj, ij, ji
   std::vector<std::vector<int>> volume_block;      // n_nodes^2 blocks, row-major a*n+b
   std::vector<int> diag_block;                     // per node: block (n, n)
+  std::vector<std::array<int, 2>> lid_block;       // per lid pair (u, l): blocks ul, lu
   Eigen::VectorXd rhs, dv, diag_inv;
   Eigen::ConjugateGradient<Eigen::SparseMatrix<Real>, Eigen::Lower | Eigen::Upper> cg;
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<Real>> ldlt;

@@ -239,7 +239,9 @@ TEST(Solver, StaticNewtonAndATightDynamicSettleAgree) {
   ASSERT_EQ(run("equilibrium --expression anger --solver newton -o " + n).code, 0);
   ASSERT_EQ(run("equilibrium --expression anger --solver dynamic --set equilibrium.tol_force=1e-7 "
                 "--set equilibrium.tol_speed=1e-6 --set equilibrium.max_time=4000.0 -o " + d).code, 0);
-  EXPECT_EQ(run("compare " + s + " " + n + " --tol 1e-8").code, 0);  // both polished to the minimum itself
+  // static is polished to the minimum itself; newton stops at its force tolerance (1e-6), which on the
+  // face's softest modes leaves a few 1e-6 cm (measured 3.0e-6 at a lid vertex in contact)
+  EXPECT_EQ(run("compare " + s + " " + n + " --tol 1e-5").code, 0);
   EXPECT_EQ(run("compare " + s + " " + d + " --tol 1e-4").code, 0);  // measured 2.9e-6 cm
 }
 
@@ -462,8 +464,8 @@ TEST(Typos, GetDidYouMean) {
       {"render --muscle zygomatic_major=0.5 -o " + out, "did you mean 'zygomatic_major_left' or 'zygomatic_major_right'?"},
       {"render --muscle zygomatic_majr_left=0.5 -o " + out, "did you mean 'zygomatic_major_left'?"},
       {"render --au 19 -o " + out, "unknown action unit 19; did you mean AU 18 (Lip pucker) or AU 20 (Lip stretcher)?"},
-      {"render --au 44 -o " + out, "did you mean AU 27 (Mouth stretch)?"},
-      {"render --au 43 -o " + out, "AU 43 has no actuator"},
+      {"render --au 44 -o " + out, "did you mean AU 43 (Eyes closed) or AU 45 (Blink)?"},
+      {"render --au 28 -o " + out, "AU 28 has no actuator"},
       {"render --muscle zygomatic_major_left=50 -o " + out, "contraction 50 is out of range [0, 1]"},
       {"render --muscle zygomatic_major_left=x% -o " + out, "not a number (or a percentage, 50%)"},
   };

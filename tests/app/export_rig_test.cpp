@@ -135,7 +135,7 @@ TEST(ExportRig, BadRequestsGetOneLineExitTwoAndNoFile) {
   const Case cases[] = {
       {"-o " + dir + "/face.gltf", "name the output .glb"},
       {"-o " + dir + "/missing/face.glb", "does not exist"},
-      {"-o " + out + " --aus 43", "AU 43 cannot be baked"},
+      {"-o " + out + " --aus 28", "AU 28 cannot be baked"},
       {"-o " + out + " --aus 99", "not in the FACS table"},
       {"-o " + out + " --aus 12,12", "listed twice"},
       {"-o " + out + " --aus 12:0.5", "not an action unit number"},

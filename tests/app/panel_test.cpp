@@ -379,7 +379,7 @@ TEST(PanelMenu, NumberedChoicesPromptAndWrongInputReturnsToTheMenu) {
   RecordingDraw draw;
   Saver saver(w, draw.fn());
   TerminalMenu m(p, saver, true);
-  EXPECT_NE(m.banner().find("39 muscles"), std::string::npos) << m.banner();
+  EXPECT_NE(m.banner().find("41 muscles"), std::string::npos) << m.banner();
   EXPECT_NE(m.menu().find("1 set a muscle"), std::string::npos);
   EXPECT_EQ(m.prompt(), "panel> ");
   // 1: muscle, then its contraction

@@ -206,9 +206,8 @@ TEST(Prototypes, EachShowsItsDefiningMotionsAtEmphasisOne) {
 }
 
 TEST(Prototypes, LidsNeverCrossAndElementsStayRightSideOut) {
-  // the lids have no contact with the eyeball yet (AU43/45 are refused): the lower lid must stay below
-  // the upper one in every expression at emphasis 1 and 2, and under the eye muscles' strongest pull
-  // together with the lid raiser
+  // the open eyes stay open: the lower lid stays below the upper one in every expression at emphasis
+  // 1 and 2, and under the eye muscles' strongest pull together with the lid raiser
   for (const char* name : {"happiness", "sadness", "surprise", "fear", "anger", "disgust"}) {
     SCOPED_TRACE(name);
     const Motions m = motions(expression(name));
@@ -237,6 +236,99 @@ TEST(Prototypes, LipsMeetButNeverCrossInTheExpressions) {
     const Motions m = motions(r);
     EXPECT_GT(m.x(1, 13) - m.x(1, 14), 0.0);
   }
+}
+
+}  // namespace
+}  // namespace physface
+
+namespace physface {
+namespace {
+
+// ---- the lids over the eyeballs (AU 43, 45): closed edge to edge, never crossed, never pierced ----
+
+// the lid margins' pairs (upper, lower) facing each other across each opening: frontal gaps (mm)
+// and the gap along each pair's rest direction (mm; negative: the margins crossed)
+struct LidGaps {
+  Real widest = -1e9, narrowest = 1e9, least_along = 1e9;
+};
+LidGaps lid_gaps(const Matrix3X& x) {
+  const FaceModel& m = face().model;
+  LidGaps g;
+  for (std::size_t p = 0; p < m.lid_pairs.size(); ++p) {
+    const Index u = m.lid_pairs[p][0], l = m.lid_pairs[p][1];
+    const Real frontal = 10 * (x(1, u) - x(1, l));
+    g.widest = std::max(g.widest, frontal);
+    g.narrowest = std::min(g.narrowest, frontal);
+    g.least_along = std::min(g.least_along, 10 * (x.col(u) - x.col(l)).dot(m.lid_pair_dir[p]));
+  }
+  return g;
+}
+
+// how far the skin comes into the drawn eyeballs (mm; 0 if nowhere): the eye "pokes through" a lid
+Real deepest_into_an_eyeball(const Matrix3X& x) {
+  Real deepest = 0;
+  for (const Eyeball& ball : face().model.eyes.eye)
+    for (Index v = 0; v < x.cols(); ++v) deepest = std::max(deepest, 10 * (ball.radius - (x.col(v) - ball.centre).norm()));
+  return deepest;
+}
+
+TEST(Eyelids, TheDefaultFaceHasEyeballsInContactWithItsLids) {
+  const FaceModel& m = face().model;
+  ASSERT_TRUE(m.has_eye_contact());
+  EXPECT_EQ(m.lid_pairs.size(), 14u);  // the 7 upper margin vertices of each eye
+  EXPECT_GT(m.contact_nodes.size(), 40u);
+  EXPECT_EQ(deepest_into_an_eyeball(rest()), 0.0);
+  // the pairs face each other: the middle of the right eye's upper margin (159) with the lower's (145)
+  bool middle = false;
+  for (const auto& p : m.lid_pairs) middle |= p[0] == 159 && p[1] == 145;
+  EXPECT_TRUE(middle);
+  EXPECT_GT(lid_gaps(rest()).narrowest, 1.5);  // open at rest: 6.7 mm in the middle, 2-4 toward the corners
+}
+
+TEST(Eyelids, AU43ClosesTheLidsEdgeToEdgeOverTheEyeball) {
+  for (Real intensity : {1.0, 2.0}) {
+    SCOPED_TRACE("AU43 at " + std::to_string(intensity));
+    const Matrix3X x = settled(aus({{43, intensity}}));
+    const LidGaps g = lid_gaps(x);
+    EXPECT_LT(g.widest, 0.5);       // closed along the whole margin, corner to corner
+    EXPECT_GE(g.least_along, 0.0);  // and not crossed
+    EXPECT_EQ(deepest_into_an_eyeball(x), 0.0);
+  }
+  // half way: half closed (the middle 6.7 mm gap at rest)
+  const LidGaps half = lid_gaps(settled(aus({{43, 0.5}})));
+  EXPECT_GT(half.widest, 1.5);
+  EXPECT_LT(half.widest, 5.0);
+  // a blink is the same closure
+  EXPECT_LT(lid_gaps(settled(aus({{45, 1.0}}))).widest, 0.5);
+}
+
+TEST(Eyelids, AntagonistsAndExtremesNeverPushTheEyeThroughALid) {
+  // the closer against the lid raiser at full strength; the cheek raiser and lid tightener pressing
+  // the lower lid up over the ball
+  for (const auto& list : std::vector<std::vector<std::pair<int, Real>>>{{{43, 2.0}, {5, 2.0}},
+                                                                         {{43, 2.0}, {6, 2.0}, {7, 2.0}},
+                                                                         {{6, 2.0}, {7, 2.0}}}) {
+    const Matrix3X x = settled(aus(list));
+    EXPECT_EQ(deepest_into_an_eyeball(x), 0.0) << list.size();
+    EXPECT_GE(lid_gaps(x).least_along, 0.0) << list.size();
+  }
+  for (const char* name : {"sadness", "surprise", "anger"}) {
+    SCOPED_TRACE(std::string(name) + " at emphasis 2");
+    EXPECT_EQ(deepest_into_an_eyeball(settled(expression(name, 2.0))), 0.0);
+  }
+  for (const char* name : {"happiness", "sadness", "surprise", "fear", "anger", "disgust"}) {
+    SCOPED_TRACE(name);
+    EXPECT_EQ(deepest_into_an_eyeball(settled(expression(name))), 0.0);
+  }
+  // every muscle at full contraction with the jaw at its maximum (the lips invert an element there,
+  // docs/muscles.md, so the state is read without the inversion check)
+  ControlRequest all;
+  for (const std::string& name : face().rig.names) all.muscles.push_back({name, 1.0});
+  all.jaw_deg = face().rig.jaw.max_deg;
+  SettleResult res;
+  ASSERT_TRUE(settle(face(), all, &res).ok);
+  ASSERT_TRUE(res.summary.usable()) << res.summary.message;
+  EXPECT_EQ(deepest_into_an_eyeball(surface_positions(face().model, res.state)), 0.0);
 }
 
 }  // namespace

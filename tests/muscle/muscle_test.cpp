@@ -365,7 +365,7 @@ TEST(Controls, UnknownNamesAndOutOfRangeValuesAreErrorsListingTheValidOnes) {
   s = resolve_controls(w.rig, w.facs, expression("boredom"), &c);
   EXPECT_FALSE(s.ok);
   EXPECT_NE(s.message.find("happiness"), std::string::npos) << s.message;
-  s = resolve_controls(w.rig, w.facs, au(43), &c);
+  s = resolve_controls(w.rig, w.facs, au(28), &c);
   EXPECT_FALSE(s.ok);
   EXPECT_NE(s.message.find("no actuator"), std::string::npos) << s.message;
   EXPECT_FALSE(resolve_controls(w.rig, w.facs, muscle("zygomatic_major_left", 1.5), &c).ok);

@@ -136,7 +136,7 @@ class BadInputTest(unittest.TestCase):
         self.assert_input_error("sim.dt", physface.load_scene, None, ["sim.dt=-1.0"])
         self.assert_input_error("zygomatic_major_left", f.controls, muscles={"zygomatic_major_left": 1.5})
         self.assert_input_error("did you mean", f.controls, muscles={"zygomatic_major_lef": 0.5})
-        self.assert_input_error("AU 43", f.controls, au=43)
+        self.assert_input_error("AU 28", f.controls, au=28)
         self.assert_input_error("finite", f.controls, jaw=float("nan"))
         self.assert_input_error("expected static, newton or dynamic", f.equilibrium, f.controls(), solver="fast")
         self.assert_input_error("--size", f.render, f.controls(), size="huge")

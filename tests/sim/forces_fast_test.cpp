@@ -48,13 +48,14 @@ void for_each_isa(F check) {
   detail::set_force_isa(best);
 }
 
-// the reference static force: gravity, then the plain spring, volume and drive loops
+// the reference static force: gravity, then the plain spring, volume, drive and eye contact loops
 Matrix3X reference_static(const FaceModel& m, const Matrix3X& x, const Matrix3X& target) {
   Matrix3X f(3, m.n_nodes);
   for (Index n = 0; n < m.n_nodes; ++n) f.col(n) = m.has_gravity ? Vec3(m.node_mass[n] * m.gravity) : Vec3::Zero();
   add_spring_forces(m, x.data(), f.data());
   add_volume_forces(m, x.data(), f.data());
   add_drive_forces(m, x.data(), target.data(), f.data());
+  if (m.has_eye_contact()) add_contact_forces(m, x.data(), f.data());
   return f;
 }
 

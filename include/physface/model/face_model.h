@@ -11,6 +11,7 @@
 
 #include "physface/core/types.h"
 #include "physface/mesh/tri_mesh.h"
+#include "physface/model/eyes.h"
 
 namespace physface {
 
@@ -226,11 +227,30 @@ struct FaceModel {
   std::vector<Real> jaw_node_weight;   // per jaw node: fraction of the jaw angle (tapers at the region edge)
   std::vector<std::uint8_t> surface_on_jaw;  // (n_surface) 1 if the vertex belongs to the jaw region
 
+  // ---- eyeballs and the lids' contact with them (filled by attach_eye_contact) ----
+  // The lid skin slides over the eyeballs: a contact node nearer its ball's centre than the contact
+  // radius is pushed out along the radius by a penalty spring, f = k (R - d) n, energy k (R - d)^2 / 2.
+  // Empty (no pass) for scenes without eyes.
+  bool has_eyes = false;
+  EyeFit eyes;                          // the fitted balls, as drawn
+  std::array<Eyeball, 2> contact_ball;  // the same centres, radius just outside the drawn ball
+  std::vector<Index> contact_nodes;     // ascending node ids that may touch a ball (the lids)
+  std::vector<std::uint8_t> contact_node_ball;  // per contact node: its ball (0 right, 1 left)
+  Real contact_stiffness = 0;           // k (force / length)
+  // the lid margins' contact with each other, so closed lids meet and never cross: pairs (upper,
+  // lower) of margin vertices facing each other across an opening; the upper may come down to
+  // lid_gap from the lower along their rest direction e (lower -> upper), not nearer: with
+  // g = (x_upper - x_lower) . e < lid_gap, f = k (lid_gap - g) e on the upper and -f on the lower
+  std::vector<std::array<Index, 2>> lid_pairs;
+  std::vector<Vec3> lid_pair_dir;
+  Real lid_gap = 0.04;
+
   // ---- force kernel layout (derived from the above by build_force_layout; see ForceLayout) ----
   ForceLayout force_layout;
 
   bool has_volume() const { return !volumes.empty(); }
   bool has_drives() const { return !drives.empty(); }
+  bool has_eye_contact() const { return !contact_nodes.empty() && contact_stiffness > 0; }
   /// Largest extent of the rest lattice, for relative tolerances and watchdog limits.
   Real size() const;
 };

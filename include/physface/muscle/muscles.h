@@ -49,10 +49,19 @@ struct JawSpec {
   Real blend = 1.0;            // within this distance of the region's edge the rotation tapers to 0
 };
 
+/// The eyeballs behind the eye openings (fitted to the rings: fit_eyeballs) and their contact with
+/// the lids, which lets the lids close over them (AU 43, 45).
+struct EyeSpec {
+  bool enabled = false;
+  std::vector<Index> right_ring, left_ring;  // closed contours of the openings, surface vertex ids
+  Real contact_stiffness = 40.0;             // k of the lids' contact (force / cm); 0: no contact
+};
+
 struct MuscleSetSpec {
   std::string source;          // file name, for messages
   std::vector<MuscleSpec> muscles;
   JawSpec jaw;
+  EyeSpec eyes;
   Real drive_stiffness = 3.0;  // k_d of the zero-length drive springs (force / length)
 };
 
@@ -74,7 +83,7 @@ struct MuscleRig {
   Index find(const std::string& name) const;
 };
 
-/// Compiles `spec` against `model` (filling model.drives and the jaw fields) into `rig`.
+/// Compiles `spec` against `model` (filling model.drives, the jaw fields and the eyes) into `rig`.
 /// Fails with a message naming the muscle (and its file:line) for a zero-length muscle, a zone
 /// that touches no node, a duplicate name, or jaw region ids outside the mesh.
 Status attach_muscles(const MuscleSetSpec& spec, FaceModel& model, MuscleRig& rig);

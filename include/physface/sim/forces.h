@@ -53,6 +53,13 @@ void add_volume_forces_fast(const FaceModel& model, const Real* x, Real* f, Forc
 /// Muscle drive forces f_i = k_d (target - x) on driven fascia nodes (eq. 6 via eq. 4's f_i).
 void add_drive_forces(const FaceModel& model, const Real* x, const Real* drive_target, Real* f);
 
+/// The lids' contact with the eyeballs: a contact node inside its ball's contact radius R, at
+/// distance d from the centre, is pushed out along the radius by k (R - d) (FaceModel::contact_nodes),
+/// and the lid margins' pairs are held lid_gap apart (FaceModel::lid_pairs).
+void add_contact_forces(const FaceModel& model, const Real* x, Real* f);
+/// Its energy, the sum of k (R - d)^2 / 2 over the nodes in contact and k (gap - g)^2 / 2 over the pairs.
+Real contact_energy(const FaceModel& model, const Real* x);
+
 /// Signed volume of a tetrahedron (a, b, c, d).
 inline Real tet_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& d) {
   return (b - a).dot((c - a).cross(d - a)) / 6.0;
@@ -61,14 +68,14 @@ inline Real tet_volume(const Vec3& a, const Vec3& b, const Vec3& c, const Vec3& 
 /// Signed volume of a volume element at positions x.
 Real element_volume(const VolumeElement& element, const Real* x);
 
-/// Total static force (springs, volume, drives, gravity; no damping) into f, zeroed first.
+/// Total static force (springs, volume, drives, eye contact, gravity; no damping) into f, zeroed first.
 void static_forces(const FaceModel& model, const Real* x, const Real* drive_target, Real* f, ForceBuffers& buffers);
 
 /// Acceleration a = M^-1 (f_static - gamma v) for every node (0 on fixed nodes); a zeroed first.
 void eval_acceleration(const FaceModel& model, const Real* x, const Real* v, const Real* drive_target,
                        Real* f_scratch, ForceBuffers& buffers, Real* a);
 
-/// Elastic potential energy (springs + volume + drives - gravity work), for energy tests.
+/// Elastic potential energy (springs + volume + drives + eye contact - gravity work), for energy tests.
 Real potential_energy(const FaceModel& model, const Real* x, const Real* drive_target);
 Real kinetic_energy(const FaceModel& model, const Real* v);
 
