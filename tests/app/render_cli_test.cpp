@@ -13,6 +13,8 @@
 #include <sstream>
 
 #include "physface/io/image_io.h"
+#include "physface/io/mesh_io.h"
+#include "physface/io/timeline_io.h"
 
 namespace {
 
@@ -280,6 +282,36 @@ TEST(AnimateCli, QuasiStaticFramesAreEquilibriaAtTheirTimes) {
   const Out dyn = sh("animate --script " + d + "/s.toml --no-render -o " + d + "/dyn/");
   ASSERT_EQ(dyn.code, 0) << dyn.output;
   EXPECT_EQ(sh("compare " + d + "/dyn/frame_000002.obj " + d + "/dyn/frame_000004.obj --tol 1e-2").code, 1);
+}
+
+// AU 45 given only its start is a 0.3 s blink: closing 0.1 s, closed 0.05 s, opening 0.15 s
+TEST(AnimateCli, ABlinkClosesTheLidsAtItsApexAndOpensThemAgain) {
+  const std::string d = dir("anim_blink");
+  std::ofstream(d + "/s.toml") << "[script]\nduration = 0.8\n[[event]]\nau = 45\nstart = 0.2\n"
+                                  "[[event]]\nau = 45\nstart = 0.6\napex = 0.7\n";
+  physface::Timeline tl;
+  ASSERT_TRUE(physface::load_timeline(d + "/s.toml", &tl).ok);
+  ASSERT_EQ(tl.events.size(), 2u);
+  EXPECT_NEAR(tl.events[0].apex, 0.3, 1e-12);
+  EXPECT_NEAR(tl.events[0].release, 0.35, 1e-12);
+  EXPECT_NEAR(tl.events[0].end, 0.5, 1e-12);
+  EXPECT_LT(tl.events[1].release, 0.0);  // given its apex, an AU 45 event is an ordinary one: it holds
+  const Out r = sh("animate --script " + d + "/s.toml --dynamics quasi-static --fps 20 --no-render -o " + d + "/out/");
+  ASSERT_EQ(r.code, 0) << r.output;
+  // the middle of the right eye's lid margins (159 over 145), mm, in frame f (t = f / 20 s)
+  auto gap = [&](int f) {
+    char name[64];
+    std::snprintf(name, sizeof name, "/out/frame_%06d.obj", f);
+    physface::TriMesh m;
+    std::vector<std::string> warnings;
+    EXPECT_TRUE(physface::read_mesh(d + name, &m, warnings).ok) << name;
+    return 10 * (m.vertices(1, 159) - m.vertices(1, 145));
+  };
+  EXPECT_GT(gap(0), 6.0);   // open: 6.7 mm at rest
+  EXPECT_LT(gap(6), 0.5);   // t = 0.30, the apex: closed
+  EXPECT_LT(gap(7), 0.5);   // t = 0.35, still closed
+  EXPECT_GT(gap(10), 6.0);  // t = 0.50: open again
+  EXPECT_LT(gap(16), 0.5);  // the second event holds the lids closed to the end
 }
 
 TEST(DemoCli, WritesTheNineStillsAndTheContactSheet) {

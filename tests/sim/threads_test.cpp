@@ -132,11 +132,21 @@ TEST(Threads, LargeModelsGetTheTwoPartLayoutSmallOnesDoNot) {
 TEST(Threads, PartitionedForcesMatchThePlainLoops) {
   const World& w = refined_face();
   const FaceModel& m = w.model;
-  const SimState s = start(m, &w.rig);
+  SimState s = start(m, &w.rig);
+  // the lids pressed into the eyeballs and past each other: every contact term at work, in both halves
+  ASSERT_TRUE(m.has_eye_contact());
+  for (std::size_t c = 0; c < m.contact_nodes.size(); ++c) {
+    const Eyeball& ball = m.contact_ball[m.contact_node_ball[c]];
+    const Index n = m.contact_nodes[c];
+    s.x.col(n) = ball.centre + 0.97 * ball.radius * (s.x.col(n) - ball.centre).normalized();
+  }
+  for (std::size_t p = 0; p < m.lid_pairs.size(); ++p) s.x.col(m.lid_pairs[p][0]) -= 0.1 * m.lid_pair_dir[p];
+  ASSERT_GT(contact_energy(m, s.x.data()), 0.0);
   Matrix3X plain = Matrix3X::Zero(3, m.n_nodes), fast(3, m.n_nodes);
   add_spring_forces(m, s.x.data(), plain.data());
   add_volume_forces(m, s.x.data(), plain.data());
   add_drive_forces(m, s.x.data(), s.drive_target.data(), plain.data());
+  add_contact_forces(m, s.x.data(), plain.data());
   for (int threads : {1, 2}) {
     ForceBuffers b = make_force_buffers(m);
     b.threads = threads;
