@@ -272,6 +272,14 @@ Runner add_muscles(CLI::App& app) {
     if (rig.jaw.enabled)
       std::cout << "jaw: " << rig.jaw.min_deg << " to " << rig.jaw.max_deg << " degrees, " << w.model.jaw_nodes.size()
                 << " bone nodes\n";
+    if (w.model.has_eyes) {
+      std::cout << "eyes: 2 eyeballs of radius " << w.model.eyes.eye[0].radius;
+      if (w.model.has_eye_contact())
+        std::cout << ", lid contact " << w.model.contact_stiffness << " on " << w.model.contact_nodes.size()
+                  << " skin nodes and " << w.model.lid_pairs.size() << " margin pairs";
+      else std::cout << ", no lid contact";
+      std::cout << "\n";
+    }
     std::cout << "action units (" << w.facs.aus.size() << "):\n";
     for (const auto& au : w.facs.aus) {
       std::cout << std::right << "  AU " << std::setw(3) << au.id << std::left << "  " << std::setw(26) << au.name;

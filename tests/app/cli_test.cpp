@@ -192,7 +192,9 @@ TEST(BadControls, ExitTwoWithTheValidNames) {
 TEST(Muscles, ListsMusclesActionUnitsAndExpressions) {
   const CliRun r = run("muscles");
   ASSERT_EQ(r.code, 0) << r.output;
-  for (const char* s : {"zygomatic_major_left", "orbicularis_oris", "sphincter", "sheet", "AU  12", "happiness", "not expressed"})
+  for (const char* s : {"zygomatic_major_left", "orbicularis_oris", "sphincter", "sheet", "AU  12", "happiness", "not expressed",
+                        "orbicularis_oculi_upper_lid_left", "AU  43  Eyes closed", "AU  45  Blink",
+                        "eyes: 2 eyeballs", "14 margin pairs"})
     EXPECT_NE(r.output.find(s), std::string::npos) << s;
 }
 

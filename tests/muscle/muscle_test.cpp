@@ -416,5 +416,39 @@ TEST(MuscleFiles, MalformedSetsNameTheMuscleFileAndLine) {
   EXPECT_NE(s.message.find("radus: unknown key"), std::string::npos) << s.message;
 }
 
+TEST(MuscleFiles, AnEyesTableNamesItsFaults) {
+  const FaceModel& m = face().model;
+  MuscleSetSpec spec;
+  const std::string ring = "[33, 246, 161, 160, 159, 158, 157, 173, 133, 155, 154, 153, 145, 144, 163, 7]";
+  struct Case {
+    std::string text, says;
+  };
+  const Case cases[] = {
+      {"[eyes]\nleft_ring = " + ring + "\n", "needs 'right_ring'"},
+      {"[eyes]\nright_ring = [1, 2]\nleft_ring = " + ring + "\n", "needs at least 3 vertex ids"},
+      {"[eyes]\nright_ring = [1, 2, 9999]\nleft_ring = " + ring + "\n", "vertex 9999 is outside the mesh"},
+      {"[eyes]\nright_ring = " + ring + "\nleft_ring = " + ring + "\ncontact_stiffness = -1.0\n", "contact_stiffness"},
+      {"[eyes]\nright_ring = " + ring + "\nleft_ring = " + ring + "\ncontact_stifness = 4.0\n", "unknown key"},
+  };
+  for (const Case& c : cases) {
+    const Status s = load_muscle_set(write_tmp("eyes.toml", c.text), m, &spec);
+    EXPECT_FALSE(s.ok) << c.text;
+    EXPECT_NE(s.message.find(c.says), std::string::npos) << s.message;
+    EXPECT_NE(s.message.find("eyes.toml:"), std::string::npos) << s.message;
+    EXPECT_EQ(s.message.find('\n'), std::string::npos) << s.message;
+  }
+  // a ring whose eyeball would hold a rest vertex: the fit places the ball behind every vertex, so a
+  // valid file always attaches; the contact of a hand-placed ball that does is refused
+  ASSERT_TRUE(load_muscle_set(write_tmp("eyes.toml", "[eyes]\nright_ring = " + ring + "\nleft_ring = " + ring + "\n"), m, &spec).ok);
+  FaceModel copy = m;
+  MuscleRig rig;
+  ASSERT_TRUE(attach_muscles(spec, copy, rig).ok);
+  EyeFit fit = copy.eyes;
+  fit.eye[0].centre = copy.node_rest.col(159);
+  const Status s = attach_eye_contact(fit, spec.eyes.right_ring, spec.eyes.left_ring, 40.0, copy);
+  EXPECT_FALSE(s.ok);
+  EXPECT_NE(s.message.find("inside the right eyeball at rest"), std::string::npos) << s.message;
+}
+
 }  // namespace
 }  // namespace physface
