@@ -54,8 +54,7 @@ Real mobile_residual(const FaceModel& model, const TangentCache& c, const Matrix
 StaticSummary solve_static(const FaceModel& model, const StaticOptions& opt, SimState& s, SimScratch& scr) {
   const auto t0 = Clock::now();
   StaticSummary sum;
-  if (!scr.tangent) scr.tangent = build_tangent_cache(model);
-  TangentCache& c = *scr.tangent;
+  TangentCache& c = tangent_cache_for(model, scr);
   Eigen::VectorXd& r = c.rhs;
   Eigen::VectorXd& dx = c.dv;
   Matrix3X& trial = scr.x1;

@@ -28,52 +28,56 @@ void accel(const FaceModel& model, const SimState& s, const Matrix3X& x, const M
 // One Newton iteration of backward Euler on the velocity (Baraff & Witkin 1998 form):
 //   (M + h Gamma + h^2 K) dv = h (f(x) - Gamma v - h K v),  x += h (v + dv)
 // K = -df/dx from springs (geometric part clamped to stay positive semi-definite), volume terms
-// (Gauss-Newton part k_v/|V0| g g^T) and drives; the system is symmetric positive definite.
+// (Gauss-Newton part k_v/|V0| g g^T), drives and the eye contact; the system is symmetric positive
+// definite. A solve that fails (CG short of its tolerance, LDLT on a matrix that is not positive)
+// leaves the state as it was and marks it for the watchdog.
 
 void implicit_euler_step(const FaceModel& model, const SimOptions& opt, SimState& s, SimScratch& scr) {
-  if (!scr.tangent) scr.tangent = build_tangent_cache(model);
-  TangentCache& c = *scr.tangent;
+  TangentCache& c = tangent_cache_for(model, scr);
   const Real h = opt.dt;
   const Real* x = s.x.data();
+  // K alone first, for K v (recovering it from the assembled system as (A v - (M + h Gamma) v) / h^2
+  // cancels digits as h shrinks)
   std::fill(c.A.valuePtr(), c.A.valuePtr() + c.A.nonZeros(), 0.0);
-  // mass and damping on the diagonal
-  for (Index n : model.mobile_nodes) {
-    const Eigen::Matrix3d D = (model.node_mass[n] + h * model.node_damping[n]) * Eigen::Matrix3d::Identity();
-    add_tangent_block(c, c.diag_block[n], D, 1.0, c.dof_of_node[n]);
-  }
-  // stiffness: springs, volume (Gauss-Newton) and drives, times h^2
-  const Real h2 = h * h;
-  add_tangent(model, x, c, h2);
-
-  // right-hand side h (f - Gamma v - h K v)
-  static_forces(model, x, s.drive_target.data(), scr.f.data(), scr.springs);
+  add_tangent(model, x, c, 1.0);
   Eigen::VectorXd& vm = c.dv;  // reuse as the mobile velocity vector
   for (Index n : model.mobile_nodes) {
     const Index d = c.dof_of_node[n];
     for (int r = 0; r < 3; ++r) vm[d + r] = s.v(r, n);
   }
-  // K v = (A - M - h Gamma) v / h^2
-  c.rhs.noalias() = c.A * vm;
+  Eigen::VectorXd& kv = c.rhs;
+  kv.noalias() = c.A * vm;
+  // right-hand side h (f - Gamma v - h K v)
+  static_forces(model, x, s.drive_target.data(), scr.f.data(), scr.springs);
   for (Index n : model.mobile_nodes) {
     const Index d = c.dof_of_node[n];
-    const Real md = model.node_mass[n] + h * model.node_damping[n];
-    for (int r = 0; r < 3; ++r) {
-      const Real kv = (c.rhs[d + r] - md * vm[d + r]) / h2;
-      c.rhs[d + r] = h * (scr.f(r, n) - model.node_damping[n] * s.v(r, n) - h * kv);
-    }
+    for (int r = 0; r < 3; ++r) kv[d + r] = h * (scr.f(r, n) - model.node_damping[n] * s.v(r, n) - h * kv[d + r]);
   }
+  // the system matrix: h^2 K, then mass and damping on the diagonal
+  const Real h2 = h * h;
+  for (Real* a = c.A.valuePtr(); a != c.A.valuePtr() + c.A.nonZeros(); ++a) *a *= h2;
+  for (Index n : model.mobile_nodes) {
+    const Eigen::Matrix3d D = (model.node_mass[n] + h * model.node_damping[n]) * Eigen::Matrix3d::Identity();
+    add_tangent_block(c, c.diag_block[n], D, 1.0, c.dof_of_node[n]);
+  }
+  bool solved = false;
   if (opt.linear_solver == LinearSolver::ldlt) {
     if (!c.ldlt_analyzed) { c.ldlt.analyzePattern(c.A); c.ldlt_analyzed = true; }
     c.ldlt.factorize(c.A);
-    c.dv = c.ldlt.solve(c.rhs);
+    solved = c.ldlt.info() == Eigen::Success;
+    if (solved) c.dv = c.ldlt.solve(c.rhs);
     c.last_iterations = 1;
+    if (!solved) s.step_failure = SimState::StepFailure::ldlt_not_positive;
   } else {
     c.cg.setTolerance(opt.cg_tolerance);
     c.cg.setMaxIterations(opt.cg_max_iterations);
     c.cg.compute(c.A);
     c.dv = c.cg.solve(c.rhs);
     c.last_iterations = static_cast<int>(c.cg.iterations());
+    solved = c.cg.info() == Eigen::Success && c.dv.allFinite();
+    if (!solved) s.step_failure = SimState::StepFailure::cg_no_convergence;
   }
+  if (!solved) return;
   for (Index n : model.mobile_nodes) {
     const Index d = c.dof_of_node[n];
     for (int r = 0; r < 3; ++r) {
@@ -86,6 +90,7 @@ void implicit_euler_step(const FaceModel& model, const SimOptions& opt, SimState
 }  // namespace
 
 void step(const FaceModel& model, const SimOptions& opt, SimState& s, SimScratch& scr) {
+  if (s.step_failure != SimState::StepFailure::none) return;  // frozen where the failed solve left it
   const Real h = opt.dt;
   scr.springs.threads = opt.threads;
   auto X = flat(s.x), V = flat(s.v);
@@ -174,6 +179,15 @@ namespace physface {
 WatchdogReport check_state(const FaceModel& model, const SimOptions& opt, const WatchdogOptions& limits,
                            const SimState& s) {
   WatchdogReport r;
+  if (s.step_failure != SimState::StepFailure::none) {
+    r.ok = false;
+    r.what = s.step_failure == SimState::StepFailure::cg_no_convergence
+                 ? "implicit Euler's conjugate gradient did not reach sim.cg_tolerance " + std::to_string(opt.cg_tolerance) +
+                       " within sim.cg_max_iterations = " + std::to_string(opt.cg_max_iterations) +
+                       " (raise it, or set sim.linear_solver = \"ldlt\")"
+                 : std::string("implicit Euler's system matrix is not positive definite (sparse LDLT failed)");
+    return r;
+  }
   // NaN / Inf anywhere
   for (Index n = 0; n < model.n_nodes; ++n)
     if (!s.x.col(n).allFinite() || !s.v.col(n).allFinite()) {

@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "physface/sim/forces.h"
+#include "physface/sim/sim_state.h"
 #include "sim/volume_internal.h"
 
 namespace physface {
@@ -65,6 +66,17 @@ TangentCache* build_tangent_cache(const FaceModel& model) {
   c->rhs.setZero(c->n_dofs);
   c->dv.setZero(c->n_dofs);
   return c;
+}
+
+TangentCache& tangent_cache_for(const FaceModel& model, SimScratch& scratch) {
+  TangentCache* c = scratch.tangent;
+  Index mobile_dofs = 3 * static_cast<Index>(model.mobile_nodes.size());
+  if (!c || c->model != &model || c->n_dofs != mobile_dofs ||
+      c->dof_of_node.size() != static_cast<std::size_t>(model.n_nodes)) {
+    delete c;
+    scratch.tangent = c = build_tangent_cache(model);
+  }
+  return *c;
 }
 
 void add_tangent_block(TangentCache& c, int off, const Eigen::Matrix3d& B, Real s, Index col_dof) {

@@ -37,6 +37,11 @@ struct TangentCache {
 /// The pattern of K for the model (every spring's and volume element's node pairs, and the diagonal).
 TangentCache* build_tangent_cache(const FaceModel& model);
 
+/// The scratch's tangent cache for `model`, built on first use and rebuilt when the scratch last
+/// served another model (a different address or mobile-node count): a stale pattern would index
+/// another model's blocks.
+TangentCache& tangent_cache_for(const FaceModel& model, struct SimScratch& scratch);
+
 /// Adds the 3x3 block B (times s) at the block whose (0,0) entry is at `off` (skipped if -1).
 void add_tangent_block(TangentCache& c, int off, const Eigen::Matrix3d& B, Real s, Index col_dof);
 

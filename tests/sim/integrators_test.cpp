@@ -162,6 +162,57 @@ TEST(Watchdog, FiresOnADtFarAboveTheStabilityLimitAndNamesARemedy) {
   EXPECT_NE(refined.find("--dt 1)"), std::string::npos) << refined;
 }
 
+TEST(ImplicitEuler, AFailedLinearSolveIsAWatchdogStopAndLeavesTheStateAsItWas) {
+  const FaceModel m = small_lattice();
+  SimOptions opt;
+  opt.integrator = Integrator::implicit_euler;
+  opt.dt = 0.02;
+  opt.cg_max_iterations = 1;  // far too few for 1e-8
+  SimState s = perturbed(m);
+  const SimState before = s;
+  SimScratch scr = make_scratch(m);
+  WatchdogReport r;
+  EXPECT_FALSE(run_for(m, opt, WatchdogOptions{}, 1.0, s, scr, &r));
+  EXPECT_FALSE(r.ok);
+  EXPECT_NE(r.what.find("conjugate gradient did not reach"), std::string::npos) << r.what;
+  EXPECT_NE(r.what.find("sim.cg_max_iterations = 1"), std::string::npos) << r.what;
+  EXPECT_EQ(s.step_failure, SimState::StepFailure::cg_no_convergence);
+  EXPECT_EQ(s.x, before.x);  // no half-solved update was applied
+  EXPECT_EQ(s.v, before.v);
+  // with enough iterations the same run goes through
+  opt.cg_max_iterations = 200;
+  SimState ok = perturbed(m);
+  EXPECT_TRUE(run_for(m, opt, WatchdogOptions{}, 1.0, ok, scr, &r)) << r.what;
+}
+
+TEST(ImplicitEuler, AScratchServingAnotherModelRebuildsItsTangent) {
+  // one scratch, two models of different sizes in turn: a stale pattern would index the first
+  // model's blocks (the cache used to be kept whatever the model)
+  const FaceModel small = small_lattice();
+  BoxLatticeSpec spec;
+  spec.nx = 4; spec.ny = 3; spec.nz = 4;
+  spec.fixed = "bottom";
+  spec.springs = {2.0, 20.0, 0.3, 0.0};
+  spec.node_mass = 0.05;
+  spec.damping = 0.3;
+  spec.gravity = Vec3(0, -1, 0);
+  FaceModel big;
+  ASSERT_TRUE(build_box_lattice(spec, big).ok);
+  SimOptions opt;
+  opt.integrator = Integrator::implicit_euler;
+  opt.linear_solver = LinearSolver::ldlt;
+  opt.dt = 0.02;
+  SimScratch shared = make_scratch(big);
+  SimState a = perturbed(small);
+  for (int k = 0; k < 5; ++k) step(small, opt, a, shared);
+  SimState b = perturbed(big), fresh = perturbed(big);
+  SimScratch own = make_scratch(big);
+  for (int k = 0; k < 5; ++k) step(big, opt, b, shared), step(big, opt, fresh, own);
+  EXPECT_EQ(b.step_failure, SimState::StepFailure::none);
+  EXPECT_EQ(b.x, fresh.x);
+  EXPECT_EQ(b.v, fresh.v);
+}
+
 TEST(ImplicitEuler, StaysBoundedWhereExplicitMethodsDiverge) {
   BoxLatticeSpec spec;
   spec.nx = 4; spec.ny = 3; spec.nz = 4;

@@ -14,6 +14,9 @@ struct SimState {
   Matrix3X x;                 // (3 x n_nodes) positions; prescribed nodes are set by the controls
   Matrix3X v;                 // (3 x n_nodes) velocities; zero on prescribed nodes
   Matrix3X drive_target;      // (3 x n_drives) where each muscle-driven fascia node is pulled
+  // an implicit step whose linear solve failed leaves x and v as they were and says so here; the
+  // watchdog (check_state) then stops the run
+  enum class StepFailure : std::uint8_t { none, cg_no_convergence, ldlt_not_positive } step_failure = StepFailure::none;
 };
 
 /// The rest state: x = rest, v = 0, drive targets at rest.

@@ -8,7 +8,10 @@
 
 namespace physface {
 
-/// Advances `state` by options.dt. Never allocates (implicit Euler reuses its cached pattern).
+/// Advances `state` by options.dt. The explicit integrators never allocate; implicit Euler builds
+/// its tangent's sparse pattern on its first step (in the scratch, rebuilt for another model) and
+/// its linear solver (Eigen's CG or LDLT) may allocate work space every step. A failed implicit
+/// solve leaves the state unchanged with state.step_failure set, which check_state reports.
 void step(const FaceModel& model, const SimOptions& options, SimState& state, SimScratch& scratch);
 
 /// What the watchdog found. `ok` false means the state must not be used or written.
@@ -20,7 +23,7 @@ struct WatchdogReport {
   Real worst_value = 0;
 };
 
-/// Checks a state for NaN/Inf, runaway speed and absurd strain.
+/// Checks a state for a failed implicit step, NaN/Inf, runaway speed and absurd strain.
 WatchdogReport check_state(const FaceModel& model, const SimOptions& options, const WatchdogOptions& limits,
                            const SimState& state);
 
