@@ -114,7 +114,16 @@ FaceModel degenerate_patch() {
   TriMesh mesh = make_flat_patch(6, 5, 1.0);
   const Index v = 2 * 6 + 2, u = v + 1;
   mesh.vertices.col(v) = mesh.vertices.col(u) + 0.005 * (mesh.vertices.col(v) - mesh.vertices.col(u));
+  // the Fig. 4 patch's tissue at a 1 cm spacing (volume weights a fifth / a quarter of the face's,
+  // the stiffer early knee in the muscle layer; the face's defaults make these slivers stiff)
   LatticeSpec spec;
+  spec.dermis_depth = 0.2;
+  spec.fascia_depth = 0.5;
+  spec.bone_depth = 0.9;
+  spec.normal_smoothing = 4;
+  spec.dermis.volume = 1.0;
+  spec.subcutaneous.volume = 0.5;
+  spec.muscle = {0.4, 4.0, 0.2, 0.0};
   FaceModel m;
   std::vector<std::string> warnings;
   EXPECT_TRUE(build_face_model("degenerate", mesh, spec, m, warnings).ok);

@@ -270,14 +270,15 @@ struct LayerParams {
 
 /// Everything needed to assemble the trilayer lattice from a surface mesh (§5.1).
 struct LatticeSpec {
-  Real dermis_depth = 0.2;   // centroid -> dermis node, along the inward triangle normal
-  Real fascia_depth = 0.5;   // surface vertex -> fascia node, along the inward vertex normal
-  Real bone_depth = 0.9;     // surface vertex -> bone node
-  int normal_smoothing = 4;  // rounds of neighbour averaging of the column directions
+  // the defaults are the default face's, as docs/scenes.md lists them (a test checks the two agree)
+  Real dermis_depth = 0.15;  // centroid -> dermis node, along the inward triangle normal
+  Real fascia_depth = 0.45;  // surface vertex -> fascia node, along the inward vertex normal
+  Real bone_depth = 0.8;     // surface vertex -> bone node
+  int normal_smoothing = 16; // rounds of neighbour averaging of the column directions
   LayerParams epidermis{0.8, 0.8, 0.0, 0.0};
-  LayerParams dermis{0.49, 4.9, 0.15, 1.0};
-  LayerParams subcutaneous{0.15, 1.5, 0.3, 0.5};
-  LayerParams muscle{0.4, 4.0, 0.2, 0.0};
+  LayerParams dermis{0.49, 4.9, 0.15, 5.0};
+  LayerParams subcutaneous{0.15, 1.5, 0.3, 2.0};
+  LayerParams muscle{0.4, 1.0, 0.5, 0.0};    // soft enough that muscles slide the fascia over the bone
   Real node_mass = 0.02;     // m_i (paper: 0.02)
   Real damping = 0.5;        // gamma_i (paper: 0.5)
   SpringLaw spring_law = SpringLaw::continuous;

@@ -62,7 +62,7 @@ struct MuscleSetSpec {
   std::vector<MuscleSpec> muscles;
   JawSpec jaw;
   EyeSpec eyes;
-  Real drive_stiffness = 3.0;  // k_d of the zero-length drive springs (force / length)
+  Real drive_stiffness = 6.0;  // k_d of the zero-length drive springs (force / length)
 };
 
 /// The compiled muscle set: which drive nodes each muscle moves and by how much per unit c.

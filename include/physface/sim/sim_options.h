@@ -67,9 +67,9 @@ struct EquilibriumOptions {
   EquilibriumSolver solver = EquilibriumSolver::lbfgs;
   int load_steps = 4;           // static, newton: the controls arrive in this many equal increments
   Real static_tol_force = 1e-6; // static, newton: the largest residual force at the solution
-  Real tol_speed = 1e-3;     // largest node speed (length / time)
-  Real tol_force = 1e-4;     // largest residual (non-damping) force on a mobile node
-  Real max_time = 200.0;     // give up after this much simulated time
+  Real tol_speed = 2e-3;     // largest node speed (length / time)
+  Real tol_force = 5e-4;     // largest residual (non-damping) force on a mobile node
+  Real max_time = 400.0;     // give up after this much simulated time
   int check_every = 10;      // steps between convergence / watchdog checks
   Real ramp_time = 0.5;      // dynamic: controls ramp in linearly over this time before settling
 
@@ -78,7 +78,7 @@ struct EquilibriumOptions {
 
 /// Limits of the stability watchdog.
 struct WatchdogOptions {
-  Real max_strain = 4.0;     // |e| / l beyond which a spring is absurdly deformed
+  Real max_strain = 8.0;     // |e| / l beyond which a spring is absurdly deformed (extreme expressions reach ~5)
   Real max_speed_factor = 0.5;  // a node moving more than this fraction of the model size per step
 };
 
