@@ -1,6 +1,8 @@
 // The command line as a user runs it: goldens, exit codes, messages, no partial output.
 #include <gtest/gtest.h>
 
+#include "physface/io/mesh_io.h"
+
 #include "support/cli.h"
 
 #include <array>
@@ -199,8 +201,32 @@ TEST(Muscles, ListsMusclesActionUnitsAndExpressions) {
 }
 
 TEST(Fig4, PatchWithOneLinearMuscleDeforms) {
-  const std::string out = tmp("fig4.obj");
+  // Fig. 4: the muscle (attachment (-1, 0, 0), emergence (4, 0, -1), radius 2.5) drags the skin of its
+  // zone toward the emergence and into the tissue, the skin just ahead of the zone bunches up into a
+  // bulge, and the skin near the bone end barely moves. Measured on the midline (y = 0), cm: the zone
+  // 0.20-0.25 along +x and 0.2-0.3 down, the bulge at x = 1 0.17 up, x >= 3 under 0.03
+  using namespace physface;
+  const std::string out = tmp("fig4.obj"), rest = tmp("fig4_rest.obj");
   ASSERT_EQ(run("equilibrium --scene patch --muscle patch_muscle=1.0 -o " + out).code, 0);
+  ASSERT_EQ(run("equilibrium --scene patch -o " + rest).code, 0);
+  TriMesh moved, still;
+  std::vector<std::string> warnings;
+  ASSERT_TRUE(read_mesh(out, &moved, warnings).ok);
+  ASSERT_TRUE(read_mesh(rest, &still, warnings).ok);
+  ASSERT_EQ(moved.n_vertices(), still.n_vertices());
+  auto motion_at = [&](Real x) {  // the midline vertex at (x, 0)
+    for (Index v = 0; v < still.n_vertices(); ++v)
+      if ((still.vertices.col(v) - Vec3(x, 0, 0)).norm() < 1e-6) return Vec3(moved.vertices.col(v) - still.vertices.col(v));
+    ADD_FAILURE() << "no vertex at x = " << x;
+    return Vec3(Vec3::Zero());
+  };
+  for (Real x : {-2.0, -1.0, 0.0}) {
+    SCOPED_TRACE(x);
+    EXPECT_GT(motion_at(x).x(), 0.15);   // toward the emergence
+    EXPECT_LT(motion_at(x).z(), -0.15);  // and into the tissue
+  }
+  EXPECT_GT(motion_at(1.0).z(), 0.1);  // the bulge ahead of the zone
+  for (Real x : {3.0, 4.0, 5.0}) EXPECT_LT(motion_at(x).norm(), 0.05) << x;
   const CliRun c = run("compare " + out + " " + golden("lattice.obj"));
   EXPECT_EQ(c.code, 2);  // different meshes entirely: sanity of the fixture
 }

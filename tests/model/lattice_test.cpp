@@ -1,6 +1,8 @@
 // The trilayer lattice (§5.1, Fig. 3), the Fig. 2 box and the built-in scenes.
 #include <gtest/gtest.h>
 
+#include <set>
+
 #include <algorithm>
 #include <array>
 
@@ -57,9 +59,25 @@ TEST(FaceLattice, HasThreeLayersNearThePapersSizeAndKeepsLandmarkIds) {
   const auto& m = w.model;
   EXPECT_EQ(m.n_surface, 468);
   EXPECT_EQ(m.surface.n_triangles(), 852);
-  // the paper: 960 polygons, about 6,500 springs; ours has cross-struts both ways (mirror symmetry)
-  EXPECT_GT(m.n_springs, 6000);
-  EXPECT_LT(m.n_springs, 11000);
+  // the paper: 960 polygons, about 6,500 springs; ours has cross-struts both ways (mirror symmetry).
+  // Per layer, from the surface's V vertices, E edges and F triangles: the epidermis has a spring per
+  // edge, the dermis and the subcutaneous layer three per triangle (its dermis node to the three
+  // vertices, and to the three fascia nodes under them), the muscle layer one per vertex (fascia to
+  // bone) and two cross-struts per edge: 3E + 6F + V = 9,546
+  std::set<std::pair<Index, Index>> edges;
+  for (Index t = 0; t < m.surface.n_triangles(); ++t)
+    for (int a = 0; a < 3; ++a) {
+      const Index i = m.surface.triangles(a, t), j = m.surface.triangles((a + 1) % 3, t);
+      edges.insert({std::min(i, j), std::max(i, j)});
+    }
+  const Index V = m.n_surface, E = static_cast<Index>(edges.size()), F = m.surface.n_triangles();
+  int per_spring_layer[kNumSpringLayers] = {};
+  for (Index k = 0; k < m.n_springs; ++k) ++per_spring_layer[static_cast<int>(m.spring_layer[k])];
+  EXPECT_EQ(per_spring_layer[static_cast<int>(SpringLayer::epidermis)], E);
+  EXPECT_EQ(per_spring_layer[static_cast<int>(SpringLayer::dermis)], 3 * F);
+  EXPECT_EQ(per_spring_layer[static_cast<int>(SpringLayer::subcutaneous)], 3 * F);
+  EXPECT_EQ(per_spring_layer[static_cast<int>(SpringLayer::muscle)], V + 2 * E);
+  EXPECT_EQ(m.n_springs, 9546);
   int per_layer[kNumNodeLayers] = {};
   for (Index n = 0; n < m.n_nodes; ++n) ++per_layer[static_cast<int>(m.node_layer[n])];
   EXPECT_EQ(per_layer[static_cast<int>(NodeLayer::epidermis)], 468);

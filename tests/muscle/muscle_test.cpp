@@ -11,6 +11,7 @@
 
 #include "physface/app/session.h"
 #include "support/default_face.h"
+#include "physface/facs/timeline.h"
 #include "physface/io/muscle_io.h"
 #include "physface/sim/forces.h"
 #include "sim/forces_internal.h"
@@ -385,6 +386,66 @@ std::string write_tmp(const std::string& name, const std::string& text) {
   const std::string p = (dir / name).string();
   std::ofstream(p) << text;
   return p;
+}
+
+TEST(Controls, ContributionsSumAndSaturateAtFullContractionAndTheJawAtItsRange) {
+  const World& w = face();
+  const Index z = w.rig.find("zygomatic_major_left"), zr = w.rig.find("zygomatic_major_right");
+  Controls c;
+  // AU 12 at 1: its weight 0.5
+  ASSERT_TRUE(resolve_controls(w.rig, w.facs, au(12, 1.0), &c).ok);
+  EXPECT_DOUBLE_EQ(c.contraction[z], 0.5);
+  // plus a direct 0.3 on one side: the sum, on that side only
+  ControlRequest r = au(12, 1.0);
+  r.muscles.push_back({"zygomatic_major_left", 0.3});
+  ASSERT_TRUE(resolve_controls(w.rig, w.facs, r, &c).ok);
+  EXPECT_DOUBLE_EQ(c.contraction[z], 0.8);
+  EXPECT_DOUBLE_EQ(c.contraction[zr], 0.5);
+  // plus 0.7 more: 1.5 saturates at 1
+  r.muscles.push_back({"zygomatic_major_left", 0.7});
+  ASSERT_TRUE(resolve_controls(w.rig, w.facs, r, &c).ok);
+  EXPECT_DOUBLE_EQ(c.contraction[z], 1.0);
+  EXPECT_DOUBLE_EQ(c.contraction[zr], 0.5);
+  // happiness at emphasis 2 takes AU 12 at 2: exactly full
+  ASSERT_TRUE(resolve_controls(w.rig, w.facs, expression("happiness", 2.0), &c).ok);
+  EXPECT_DOUBLE_EQ(c.contraction[z], 1.0);
+  // the jaw: AU 26 (12 deg) + AU 27 (22 deg) = 34 deg, held at the range's 25
+  ControlRequest jaw = au(26, 1.0);
+  jaw.aus.push_back({27, 1.0});
+  ASSERT_TRUE(resolve_controls(w.rig, w.facs, jaw, &c).ok);
+  EXPECT_DOUBLE_EQ(c.jaw_deg, w.rig.jaw.max_deg);
+  ASSERT_TRUE(resolve_controls(w.rig, w.facs, au(26, 0.5), &c).ok);
+  EXPECT_DOUBLE_EQ(c.jaw_deg, 6.0);
+}
+
+TEST(Timeline, AtBlendsEachEventByItsEnvelope) {
+  Timeline tl;
+  tl.duration = 4;
+  TimelineEvent smile;  // rises linearly over [0, 1], holds, falls over [2, 3]
+  smile.request.muscles.push_back({"zygomatic_major_left", 0.8});
+  smile.start = 0, smile.apex = 1, smile.release = 2, smile.end = 3;
+  smile.interpolation = Interpolation::linear;
+  TimelineEvent jaw;  // a step at 0.5, held to the end
+  jaw.request.jaw_deg = 10.0;
+  jaw.start = 0.5, jaw.apex = 0.5;
+  TimelineEvent brow;  // smoothstep over [0, 1]
+  brow.request.aus.push_back({1, 2.0});
+  brow.start = 0, brow.apex = 1;
+  tl.events = {smile, jaw, brow};
+  auto muscle_value = [](const ControlRequest& r) { return r.muscles.empty() ? 0.0 : r.muscles[0].value; };
+  const ControlRequest at0 = tl.at(0.25);
+  EXPECT_DOUBLE_EQ(muscle_value(at0), 0.8 * 0.25);
+  EXPECT_FALSE(at0.jaw_deg.has_value());
+  ASSERT_EQ(at0.aus.size(), 1u);
+  EXPECT_DOUBLE_EQ(at0.aus[0].intensity, 2.0 * (0.25 * 0.25 * (3 - 2 * 0.25)));
+  const ControlRequest mid = tl.at(1.5);
+  EXPECT_DOUBLE_EQ(muscle_value(mid), 0.8);
+  EXPECT_DOUBLE_EQ(*mid.jaw_deg, 10.0);
+  EXPECT_DOUBLE_EQ(mid.aus[0].intensity, 2.0);
+  EXPECT_DOUBLE_EQ(muscle_value(tl.at(2.75)), 0.8 * 0.25);
+  const ControlRequest late = tl.at(3.5);
+  EXPECT_TRUE(late.muscles.empty());  // the smile is over
+  EXPECT_DOUBLE_EQ(*late.jaw_deg, 10.0);
 }
 
 TEST(MuscleFiles, MalformedSetsNameTheMuscleFileAndLine) {

@@ -26,17 +26,30 @@ TEST(ContactSheet, LaysOutAThreeByThreeGridWithCaptions) {
   EXPECT_GT(sheet.height, 3 * 48 + 3 * 10);  // room for three caption strips
   EXPECT_LT(sheet.width, 3 * 64 + 40);
 
-  // every tile's colour appears, in row-major order, and red channels keep their RGB order
-  int found = 0;
-  for (int i = 0; i < 9; ++i)
-    for (int y = 0; y < sheet.height && found == i; ++y)
+  // every tile's colour appears, in row-major order (tile i in row i / 3, column i % 3: each later
+  // tile below the previous one's row or to its right in the same row), and red channels keep their
+  // RGB order
+  int found = 0, last_x = -1, last_y = -1;
+  for (int i = 0; i < 9; ++i) {
+    int first_x = -1, first_y = -1;  // the tile's top-left pixel
+    for (int y = 0; y < sheet.height && first_y < 0; ++y)
       for (int x = 0; x < sheet.width; ++x) {
         const std::uint8_t* p = sheet.pixel(x, y);
         if (p[0] == 20 * i && p[1] == 100 && p[2] == 200) {
-          ++found;
+          first_x = x, first_y = y;
           break;
         }
       }
+    if (first_y < 0) continue;
+    ++found;
+    if (i % 3 == 0) {
+      EXPECT_GT(first_y, last_y) << "tile " << i << " starts a new row";
+    } else {
+      EXPECT_EQ(first_y, last_y) << "tile " << i << " is in its row";
+      EXPECT_GT(first_x, last_x) << "tile " << i << " is right of the previous";
+    }
+    last_x = first_x, last_y = first_y;
+  }
   EXPECT_EQ(found, 9);
 
   // caption text: dark pixels in the strip under the first tile

@@ -36,6 +36,38 @@ TEST(SpringForce, IsEquation1AlongTheSpring) {
   EXPECT_NEAR(f.row(1).norm() + f.row(2).norm(), 0, 1e-12);
 }
 
+TEST(SpringForce, IsMinusTheEnergyGradientUnderBothLawsOnBothSidesOfTheKnee) {
+  // three springs from a free node to fixed ones, stretched to strains below the knee, above it and
+  // in compression; the paper's law has a force jump at the knee, so no point sits on it
+  const LayerParams p{1.5, 12.0, 0.1, 0.0};
+  for (SpringLaw law : {SpringLaw::continuous, SpringLaw::paper}) {
+    SCOPED_TRACE(law == SpringLaw::paper ? "paper" : "continuous");
+    auto m = test::make_model({Vec3(0, 0, 0), Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0.2, 0.3, 1)},
+                              {true, true, true, false}, {{3, 0}, {3, 1}, {3, 2}}, p);
+    m.spring_law = law;
+    for (const Vec3& at : {Vec3(0.25, 0.3, 1.06), Vec3(0.1, 0.2, 1.4), Vec3(0.3, 0.4, 0.7)}) {
+      Matrix3X x = m.node_rest;
+      x.col(3) = at;
+      int above = 0;
+      for (Index k = 0; k < m.n_springs; ++k) {
+        const Real e = (x.col(m.spring_j[k]) - x.col(m.spring_i[k])).norm() - m.spring_rest[k];
+        ASSERT_GT(std::abs(e - m.spring_knee[k]), 1e-3);  // not on the paper law's jump
+        above += e > m.spring_knee[k];
+      }
+      Matrix3X f = Matrix3X::Zero(3, m.n_nodes);
+      add_spring_forces(m, x.data(), f.data());
+      const Real h = 1e-6;
+      for (int k = 0; k < 3; ++k) {
+        Matrix3X xp = x, xm = x;
+        xp(k, 3) += h;
+        xm(k, 3) -= h;
+        const Real dE = (potential_energy(m, xp.data(), nullptr) - potential_energy(m, xm.data(), nullptr)) / (2 * h);
+        EXPECT_NEAR(f(k, 3), -dE, 1e-6) << "axis " << k << ", " << above << " springs past the knee";
+      }
+    }
+  }
+}
+
 TEST(SpringUnderGravity, StretchesByMgOverC) {
   const Real mass = 0.02, c = 0.49, g = 1.0;
   auto m = test::make_model({Vec3(0, 0, 0), Vec3(0, -1, 0)}, {true, false}, {{0, 1}}, {c, c, 0.0, 0.0}, mass, 0.5,
