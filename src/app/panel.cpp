@@ -104,7 +104,7 @@ std::string partner_name(const std::string& name) {
 }
 
 const char* const kCommands =
-    "muscle, jaw, expression, emphasis, neutral, list, status, frames, pause, resume, reset, view, orbit, "
+    "muscle, jaw, expression, au, emphasis, neutral, list, status, frames, pause, resume, reset, view, orbit, "
     "folder, still, mesh, snapshot, symmetric, key, keys, unkey, take, sync, help, quit";
 
 }  // namespace
@@ -336,6 +336,9 @@ std::string ControlPanel::help_text() const {
     << (jaw.enabled ? ", " + num(jaw.min_deg) + ".." + num(jaw.max_deg) : std::string(" (this scene has no jaw)")) << "\n"
     << "  expression NAME [E]    set every muscle and the jaw to an expression at emphasis E (0..2)\n"
     << "                         expressions: " << world_.facs.expression_list() << "\n"
+    << "  au N [I]               layer action unit N at intensity I (0..2, default 1) on the current\n"
+    << "                         controls: its muscles (and the jaw) take its values, the rest keep\n"
+    << "                         theirs (au 43: the eyes close over a smile); AUs: " << world_.facs.au_list() << "\n"
     << "  emphasis E             the emphasis for expressions, 0..2 (re-applies the active one)\n"
     << "  neutral                every muscle 0 and the jaw at rest: the face relaxes\n"
     << "  list                   the contractions and the equivalent physface render options\n"
@@ -367,6 +370,7 @@ PanelReply ControlPanel::execute(const std::string& raw) {
   if (cmd == "jaw" || cmd == "j") return cmd_jaw(args);
   if (cmd == "expression" || cmd == "e") return cmd_expression(args);
   if (cmd == "emphasis") return cmd_emphasis(args);
+  if (cmd == "au") return cmd_au(args);
   if (cmd == "neutral" && args.empty()) {
     target_ = neutral_;
     expression_.clear();
@@ -469,6 +473,29 @@ PanelReply ControlPanel::cmd_expression(const std::vector<std::string>& a) {
   expression_ = name;
   changed();
   return ok(name + " at emphasis " + num(e));
+}
+
+PanelReply ControlPanel::cmd_au(const std::vector<std::string>& a) {
+  const std::string choices = world_.facs.au_list();
+  if (a.empty() || a.size() > 2) return bad("usage: au N [INTENSITY 0..2]; action units: " + choices);
+  Real id = 0;
+  if (!parse_real(a[0], &id) || id != std::floor(id) || id < 1 || id > 100)
+    return bad("au: '" + printable(a[0], 20) + "' is not an action unit number; give one of: " + choices);
+  Real intensity = 1.0;
+  if (a.size() == 2) {
+    if (!parse_real(a[1], &intensity, true)) return bad("intensity '" + printable(a[1], 20) + "' is not a number; give 0..2");
+    if (intensity < 0 || intensity > kMaxIntensity) return bad("intensity " + printable(a[1], 20) + " is out of range; give 0..2");
+  }
+  ControlRequest r;
+  r.aus.push_back({static_cast<int>(id), intensity});
+  Controls c;
+  if (Status s = resolve_controls(world_.rig, world_.facs, r, &c); !s) return bad(s.message);
+  const ActionUnit* au = world_.facs.find_au(static_cast<int>(id));
+  for (const MuscleWeight& m : au->muscles) target_.contraction[static_cast<std::size_t>(m.muscle)] = c.contraction[static_cast<std::size_t>(m.muscle)];
+  if (au->jaw_deg != 0) target_.jaw_deg = c.jaw_deg;
+  expression_.clear();
+  changed();
+  return ok("AU " + std::to_string(au->id) + " (" + au->name + ") at intensity " + num(intensity) + " on the current controls");
 }
 
 PanelReply ControlPanel::cmd_emphasis(const std::vector<std::string>& a) {

@@ -138,6 +138,7 @@ class ControlPanel {
   PanelReply cmd_jaw(const std::vector<std::string>& args);
   PanelReply cmd_expression(const std::vector<std::string>& args);
   PanelReply cmd_emphasis(const std::vector<std::string>& args);
+  PanelReply cmd_au(const std::vector<std::string>& args);
   PanelReply cmd_view(const std::vector<std::string>& args);
   PanelReply cmd_orbit(const std::vector<std::string>& args);
   PanelReply cmd_frames(const std::vector<std::string>& args);

@@ -176,6 +176,41 @@ TEST(PanelCommands, ExpressionsResolveLikeTheCommandLine) {
   EXPECT_EQ(p.target().jaw_deg, 0);
 }
 
+TEST(PanelCommands, AnActionUnitLayersOnTheCurrentControls) {
+  const World& w = face_world();
+  ControlPanel p(w);
+  ASSERT_TRUE(p.execute("expression happiness").ok);
+  const Controls smile = p.target();
+  const PanelReply r = p.execute("au 43");
+  ASSERT_TRUE(r.ok) << r.text;
+  EXPECT_NE(r.text.find("Eyes closed"), std::string::npos) << r.text;
+  EXPECT_TRUE(p.active_expression().empty());
+  // AU 43's muscles take its values; the smile's stay
+  const Index closer = w.rig.find("orbicularis_oculi_upper_lid_left"), zyg = w.rig.find("zygomatic_major_left");
+  EXPECT_DOUBLE_EQ(p.target().contraction[closer], 1.0);
+  EXPECT_DOUBLE_EQ(p.target().contraction[zyg], smile.contraction[zyg]);
+  EXPECT_GT(smile.contraction[zyg], 0.0);
+  EXPECT_EQ(p.target().jaw_deg, smile.jaw_deg);
+  // again at half intensity: set, not added
+  ASSERT_TRUE(p.execute("au 43 0.5").ok);
+  EXPECT_DOUBLE_EQ(p.target().contraction[closer], 0.5);
+  // a jaw AU sets the jaw
+  ASSERT_TRUE(p.execute("au 26").ok);
+  EXPECT_DOUBLE_EQ(p.target().jaw_deg, 12.0);
+  // the request it lists resolves back to the same controls
+  Controls again;
+  ASSERT_TRUE(resolve_controls(w.rig, w.facs, p.request(), &again).ok);
+  EXPECT_EQ(again.contraction, p.target().contraction);
+  // wrong input: one line each, nothing changed
+  const Controls before = p.target();
+  for (const char* bad : {"au", "au 99", "au 28", "au 12 3", "au x", "au 12.5", "au 12 1 2"}) {
+    const PanelReply b = p.execute(bad);
+    EXPECT_FALSE(b.ok) << bad;
+    EXPECT_EQ(b.text.find('\n'), std::string::npos) << b.text;
+  }
+  EXPECT_EQ(p.target().contraction, before.contraction);
+}
+
 TEST(PanelCommands, SymmetricLinksTheSides) {
   const World& w = face_world();
   ControlPanel p(w);
