@@ -8,6 +8,7 @@
 // a constant offset between image edge and model outline (shading, the snake's own bias) cancels.
 #include "physface/analysis/contraction_estimator.h"
 
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -63,27 +64,10 @@ Similarity2 register_similarity(const FeatureResponse& r, const std::vector<Feat
       }
     }
     if (src.size() < 3) break;
-    // Umeyama: least-squares similarity from src to dst
-    Eigen::Vector2d ms = Eigen::Vector2d::Zero(), md = Eigen::Vector2d::Zero();
-    for (std::size_t i = 0; i < src.size(); ++i) {
-      ms += src[i];
-      md += dst[i];
-    }
-    ms /= static_cast<Real>(src.size());
-    md /= static_cast<Real>(src.size());
-    Real sxx = 0, a = 0, b = 0;
-    for (std::size_t i = 0; i < src.size(); ++i) {
-      const Eigen::Vector2d s = src[i] - ms, d = dst[i] - md;
-      sxx += s.squaredNorm();
-      a += s.dot(d);
-      b += s.x() * d.y() - s.y() * d.x();
-    }
-    if (sxx <= 0) break;
-    Similarity2 next;
-    // R(angle) in Similarity2 is the standard mathematical rotation [c -s; s c]
-    next.angle = std::atan2(b, a);
-    next.scale = std::hypot(a, b) / sxx;
-    next.t = md - next.linear() * ms;
+    Matrix2X from(2, src.size()), to(2, dst.size());
+    for (std::size_t i = 0; i < src.size(); ++i) from.col(static_cast<Index>(i)) = src[i], to.col(static_cast<Index>(i)) = dst[i];
+    if (!((from.colwise() - from.rowwise().mean()).squaredNorm() > 0)) break;  // all at one point
+    const Similarity2 next = fit_similarity(from, to);
     const Real change = std::abs(next.scale - sim.scale) + std::abs(next.angle - sim.angle) + (next.t - sim.t).norm() * 1e-2;
     sim = next;
     if (change < 1e-9) break;
@@ -97,18 +81,18 @@ Similarity2 fit_similarity(const Matrix2X& from, const Matrix2X& to) {
   Similarity2 out;
   const Index n = from.cols();
   if (n < 2 || to.cols() != n) return out;
-  const Eigen::Vector2d ms = from.rowwise().mean(), md = to.rowwise().mean();
-  Real sxx = 0, a = 0, b = 0;
-  for (Index i = 0; i < n; ++i) {
-    const Eigen::Vector2d s = from.col(i) - ms, d = to.col(i) - md;
-    sxx += s.squaredNorm();
-    a += s.dot(d);
-    b += s.x() * d.y() - s.y() * d.x();
-  }
-  if (!(sxx > 0)) return out;
-  out.angle = std::atan2(b, a);
-  out.scale = std::hypot(a, b) / sxx;
-  out.t = md - out.linear() * ms;
+  // the least-squares similarity (Umeyama 1991, with scaling), Eigen's; dynamic-size copies, as
+  // Eigen's fixed two-row path trips a GCC 12 -Wstringop-overread false positive
+  const Eigen::MatrixXd src = from, dst = to;
+  if (!((src.colwise() - src.rowwise().mean()).squaredNorm() > 0)) return out;
+  const Eigen::MatrixXd T = Eigen::umeyama(src, dst, true);  // 3 x 3, homogeneous
+  const Eigen::Matrix2d L = T.topLeftCorner(2, 2);
+  const Real scale = std::sqrt(std::abs(L.determinant()));
+  if (!(scale > 0) || !std::isfinite(scale)) return out;
+  // R(angle) in Similarity2 is the standard mathematical rotation [c -s; s c]
+  out.angle = std::atan2(L(1, 0), L(0, 0));
+  out.scale = scale;
+  out.t = T.topRightCorner(2, 1);
   return out;
 }
 

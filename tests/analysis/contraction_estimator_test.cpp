@@ -74,6 +74,42 @@ TEST(QuadraticResponse, ReproducesAQuadraticExactly) {
   EXPECT_LT((quad - bq).cwiseAbs().maxCoeff(), 1e-12);
 }
 
+TEST(FitSimilarity, RecoversAKnownSimilarityAndIsTheLeastSquaresClosedForm) {
+  std::mt19937 rng(7);
+  std::normal_distribution<Real> g(0.0, 1.0);
+  Matrix2X from(2, 40);
+  for (Index i = 0; i < from.cols(); ++i) from.col(i) = Eigen::Vector2d(3 * g(rng), 2 * g(rng));
+  Similarity2 truth;
+  truth.scale = 1.3, truth.angle = 0.4, truth.t = Eigen::Vector2d(2, -1);
+  const Matrix2X exact = truth.apply_to(from);
+  const Similarity2 fit = fit_similarity(from, exact);
+  EXPECT_NEAR(fit.scale, 1.3, 1e-12);
+  EXPECT_NEAR(fit.angle, 0.4, 1e-12);
+  EXPECT_LT((fit.t - truth.t).norm(), 1e-12);
+  // with noise: the least-squares closed form in 2-D (s, theta from the sums a = sum s.d and
+  // b = sum s x d over the centred points; what the estimator computed by hand before Eigen's)
+  Matrix2X noisy = exact;
+  for (Index i = 0; i < noisy.cols(); ++i) noisy.col(i) += 0.2 * Eigen::Vector2d(g(rng), g(rng));
+  const Eigen::Vector2d ms = from.rowwise().mean(), md = noisy.rowwise().mean();
+  Real sxx = 0, a = 0, b = 0;
+  for (Index i = 0; i < from.cols(); ++i) {
+    const Eigen::Vector2d p = from.col(i) - ms, q = noisy.col(i) - md;
+    sxx += p.squaredNorm(), a += p.dot(q), b += p.x() * q.y() - p.y() * q.x();
+  }
+  const Similarity2 ls = fit_similarity(from, noisy);
+  EXPECT_NEAR(ls.angle, std::atan2(b, a), 1e-12);
+  EXPECT_NEAR(ls.scale, std::hypot(a, b) / sxx, 1e-12);
+  EXPECT_LT((ls.t - (md - ls.linear() * ms)).norm(), 1e-12);
+  // a mirror image is not a similarity: the fit stays a rotation (no reflection)
+  Matrix2X mirrored = exact;
+  mirrored.row(0) *= -1;
+  EXPECT_GT(fit_similarity(from, mirrored).linear().determinant(), 0.0);
+  // degenerate input: the identity
+  const Similarity2 none = fit_similarity(Matrix2X::Zero(2, 5), exact.leftCols(5));
+  EXPECT_EQ(none.scale, 1.0);
+  EXPECT_EQ(none.angle, 0.0);
+}
+
 TEST(Polyline, ClosestPointAndNormalOnASquare) {
   Matrix2X sq(2, 4);
   sq << 0, 10, 10, 0, 0, 0, 10, 10;
