@@ -76,72 +76,57 @@ std::vector<Real> gaussian_kernel(Real sigma, Real truncate) {
   return k;
 }
 
+// a w x h row-major buffer seen as a one-channel double image (no copy)
+cv::Mat as_image(std::vector<Real>& v, int w, int h) { return cv::Mat(h, w, CV_64F, v.data()); }
+
 // one pass of the 5-point mean (pixel + 4 neighbours), replicated border
-void four_neighbour_pass(const std::vector<Real>& in, int w, int h, std::vector<Real>* out) {
+void four_neighbour_pass(std::vector<Real>& in, int w, int h, std::vector<Real>* out) {
   out->resize(in.size());
-  for (int j = 0; j < h; ++j) {
-    const Real* row = in.data() + static_cast<std::size_t>(j) * w;
-    const Real* up = in.data() + static_cast<std::size_t>(std::max(j - 1, 0)) * w;
-    const Real* down = in.data() + static_cast<std::size_t>(std::min(j + 1, h - 1)) * w;
-    Real* o = out->data() + static_cast<std::size_t>(j) * w;
-    for (int i = 0; i < w; ++i) {
-      const int il = i > 0 ? i - 1 : 0, ir = i + 1 < w ? i + 1 : w - 1;
-      o[i] = (row[i] + row[il] + row[ir] + up[i] + down[i]) * (1.0 / 5.0);
-    }
-  }
+  const cv::Mat cross = (cv::Mat_<double>(3, 3) << 0, 0.2, 0, 0.2, 0.2, 0.2, 0, 0.2, 0);
+  cv::Mat dst = as_image(*out, w, h);
+  cv::filter2D(as_image(in, w, h), dst, CV_64F, cross, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
 }
 
-// separable Gaussian, replicated border (scipy mode 'nearest'): rows in -> tmp, columns tmp -> in
+// separable Gaussian, replicated border (scipy mode 'nearest'), in place (tmp: scratch)
 void gaussian_blur(std::vector<Real>* in, int w, int h, const std::vector<Real>& k, std::vector<Real>* tmp) {
-  const int r = static_cast<int>(k.size() / 2);
   tmp->resize(in->size());
-  for (int j = 0; j < h; ++j) {
-    const Real* row = in->data() + static_cast<std::size_t>(j) * w;
-    Real* o = tmp->data() + static_cast<std::size_t>(j) * w;
-    for (int i = 0; i < w; ++i) {
-      Real acc = 0.0;
-      if (i >= r && i + r < w) {
-        for (int t = -r; t <= r; ++t) acc += k[t + r] * row[i + t];
-      } else {
-        for (int t = -r; t <= r; ++t) acc += k[t + r] * row[std::clamp(i + t, 0, w - 1)];
-      }
-      o[i] = acc;
-    }
-  }
-  std::vector<const Real*> rows(k.size());
-  for (int j = 0; j < h; ++j) {
-    for (int t = -r; t <= r; ++t) rows[t + r] = tmp->data() + static_cast<std::size_t>(std::clamp(j + t, 0, h - 1)) * w;
-    Real* o = in->data() + static_cast<std::size_t>(j) * w;
-    for (int i = 0; i < w; ++i) o[i] = 0.0;
-    for (std::size_t t = 0; t < k.size(); ++t) {
-      const Real kt = k[t];
-      const Real* src = rows[t];
-      for (int i = 0; i < w; ++i) o[i] += kt * src[i];
-    }
-  }
+  const cv::Mat kernel(static_cast<int>(k.size()), 1, CV_64F, const_cast<Real*>(k.data()));
+  cv::Mat dst = as_image(*tmp, w, h);
+  cv::sepFilter2D(as_image(*in, w, h), dst, CV_64F, kernel, kernel, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+  in->swap(*tmp);
 }
 
 // |grad v| into e: the forward difference of §6.5 (zero past the last row/column), or skimage's
 // Sobel sqrt((Sh^2 + Sv^2) / 2) with kernels [1 0 -1] x [1 2 1]/4 (its mirrored border equals a
 // replicated one for a 3 x 3 kernel)
-void edge_magnitude(const std::vector<Real>& v, int w, int h, EdgeOperator op, std::vector<Real>* e) {
+void edge_magnitude(std::vector<Real>& v, int w, int h, EdgeOperator op, std::vector<Real>* e) {
   e->resize(v.size());
+  if (op == EdgeOperator::sobel) {
+    // skimage's kernels by OpenCV's separable filter: Sh = [1 0 -1]^T (down the rows) x [1 2 1]/4
+    // (along them), Sv the transpose
+    const cv::Mat smooth = (cv::Mat_<double>(3, 1) << 0.25, 0.5, 0.25), diff = (cv::Mat_<double>(3, 1) << 1, 0, -1);
+    cv::Mat sh, sv;
+    const cv::Mat src = as_image(v, w, h);
+    cv::sepFilter2D(src, sh, CV_64F, smooth, diff, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+    cv::sepFilter2D(src, sv, CV_64F, diff, smooth, cv::Point(-1, -1), 0, cv::BORDER_REPLICATE);
+    for (int j = 0; j < h; ++j) {
+      const double* a = sh.ptr<double>(j);
+      const double* b = sv.ptr<double>(j);
+      Real* o = e->data() + static_cast<std::size_t>(j) * w;
+      for (int i = 0; i < w; ++i) o[i] = std::sqrt(0.5 * (a[i] * a[i] + b[i] * b[i]));
+    }
+    return;
+  }
+  // the paper's forward difference (zero past the last row and column)
   for (int j = 0; j < h; ++j) {
     const Real* row = v.data() + static_cast<std::size_t>(j) * w;
-    const Real* up = v.data() + static_cast<std::size_t>(std::max(j - 1, 0)) * w;
     const Real* down = v.data() + static_cast<std::size_t>(std::min(j + 1, h - 1)) * w;
     Real* o = e->data() + static_cast<std::size_t>(j) * w;
     for (int i = 0; i < w; ++i) {
-      const int il = i > 0 ? i - 1 : 0, ir = i + 1 < w ? i + 1 : w - 1;
-      if (op == EdgeOperator::forward_difference) {
-        const Real gx = row[ir] - row[i];
-        const Real gy = down[i] - row[i];
-        o[i] = std::sqrt(gx * gx + gy * gy);
-      } else {
-        const Real sh = 0.25 * (up[il] - down[il]) + 0.5 * (up[i] - down[i]) + 0.25 * (up[ir] - down[ir]);
-        const Real sv = 0.25 * (up[il] - up[ir]) + 0.5 * (row[il] - row[ir]) + 0.25 * (down[il] - down[ir]);
-        o[i] = std::sqrt(0.5 * (sh * sh + sv * sv));
-      }
+      const int ir = i + 1 < w ? i + 1 : w - 1;
+      const Real gx = row[ir] - row[i];
+      const Real gy = down[i] - row[i];
+      o[i] = std::sqrt(gx * gx + gy * gy);
     }
   }
 }
