@@ -264,12 +264,11 @@ TEST(Solver, StaticNewtonAndATightDynamicSettleAgree) {
   const CliRun rs = run("equilibrium --expression anger -o " + s);
   ASSERT_EQ(rs.code, 0) << rs.output;
   EXPECT_NE(rs.output.find("with static in"), std::string::npos) << rs.output;
-  ASSERT_EQ(run("equilibrium --expression anger --solver newton -o " + n).code, 0);
+  // newton to the static path's polish tolerance: both then stand on the minimum itself
+  ASSERT_EQ(run("equilibrium --expression anger --solver newton --set equilibrium.static_tol_force=1e-10 -o " + n).code, 0);
   ASSERT_EQ(run("equilibrium --expression anger --solver dynamic --set equilibrium.tol_force=1e-7 "
                 "--set equilibrium.tol_speed=1e-6 --set equilibrium.max_time=4000.0 -o " + d).code, 0);
-  // static is polished to the minimum itself; newton stops at its force tolerance (1e-6), which on the
-  // face's softest modes leaves a few 1e-6 cm (measured 3.0e-6 at a lid vertex in contact)
-  EXPECT_EQ(run("compare " + s + " " + n + " --tol 1e-5").code, 0);
+  EXPECT_EQ(run("compare " + s + " " + n + " --tol 1e-8").code, 0);  // measured 1.7e-16 cm
   EXPECT_EQ(run("compare " + s + " " + d + " --tol 1e-4").code, 0);  // measured 2.9e-6 cm
 }
 

@@ -30,6 +30,15 @@ FaceModel hanging_on_a_ball() {
   return m;
 }
 
+// Newton from rest to a residual far below any test's tolerance
+SimState solved(const FaceModel& m, SimScratch& scr, StaticSummary* sum) {
+  SimState s = make_rest_state(m);
+  StaticOptions opt;
+  opt.tol_force = 1e-12;
+  *sum = solve_static(m, opt, s, scr);
+  return s;
+}
+
 // where node 1 rests: alpha (2 - z) + k (R - z) = m g on the axis
 Real analytic_rest_height() { return (2 * kAlpha + kContact * 1.5 - kMass * kGravity) / (kAlpha + kContact); }
 
@@ -38,11 +47,9 @@ TEST(EyeContact, ANodePressedOntoTheBallRestsWhereTheForcesBalance) {
   ASSERT_TRUE(m.has_eye_contact());
   // without the ball it would hang at z = 2 - m g / alpha = 0.5, inside it
   ASSERT_LT(2 - kMass * kGravity / kAlpha, 1.5);
-  SimState s = make_rest_state(m);
   SimScratch scr = make_scratch(m);
-  StaticOptions opt;
-  opt.tol_force = 1e-12;
-  const StaticSummary sum = solve_static(m, opt, s, scr);
+  StaticSummary sum;
+  const SimState s = solved(m, scr, &sum);
   ASSERT_TRUE(sum.converged()) << sum.message;
   EXPECT_NEAR(s.x(2, 1), analytic_rest_height(), 1e-12);
   EXPECT_NEAR(s.x(2, 3), 2 - kMass * kGravity / kAlpha, 1e-12);  // the far ball: no contact
@@ -105,11 +112,9 @@ TEST(EyeContact, LidPairsMeetAtTheirGapAndNewtonConvergesInAFewSteps) {
   m.lid_pairs = {{1, 3}};
   m.lid_pair_dir = {Vec3::UnitZ()};
   m.lid_gap = 0.02;
-  SimState s = make_rest_state(m);
   SimScratch scr = make_scratch(m);
-  StaticOptions opt;
-  opt.tol_force = 1e-12;
-  const StaticSummary sum = solve_static(m, opt, s, scr);
+  StaticSummary sum;
+  const SimState s = solved(m, scr, &sum);
   ASSERT_TRUE(sum.converged()) << sum.message;
   const Real z1 = (kContact * m.lid_gap - 0.1 * kAlpha) / (kAlpha + 2 * kContact);
   EXPECT_NEAR(s.x(2, 1), z1, 1e-12);
